@@ -1,0 +1,245 @@
+"""Configuration: dotted keys (``quad.mass_kg``), TOML files, presets and ``--set`` overrides.
+
+A config is a :class:`Config` of frozen parameter dataclasses, one per section. Layers, later wins:
+the defaults, ``--config FILE.toml``, ``--preset NAME``, then each ``--set key=value``. Every user
+mistake raises :class:`ConfigError`, whose message is one line naming the key, the value and what is
+allowed; the CLI turns it into exit status 2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from quadsim.params import (
+    ControlParams,
+    DisturbanceParams,
+    GuidanceParams,
+    PlatformParams,
+    QuadParams,
+    SimParams,
+)
+
+SECTIONS: dict[str, type] = {
+    "quad": QuadParams,
+    "sim": SimParams,
+    "platform": PlatformParams,
+    "guidance": GuidanceParams,
+    "control": ControlParams,
+    "disturbance": DisturbanceParams,
+}
+
+
+class ConfigError(ValueError):
+    """A user's mistake in a config key or value; str() is one line for stderr."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Config:
+    """One engagement's fully resolved parameters."""
+
+    quad: QuadParams = dataclasses.field(default_factory=QuadParams)
+    sim: SimParams = dataclasses.field(default_factory=SimParams)
+    platform: PlatformParams = dataclasses.field(default_factory=PlatformParams)
+    guidance: GuidanceParams = dataclasses.field(default_factory=GuidanceParams)
+    control: ControlParams = dataclasses.field(default_factory=ControlParams)
+    disturbance: DisturbanceParams = dataclasses.field(default_factory=DisturbanceParams)
+
+
+def _field_types(cls: type) -> dict[str, Any]:
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in fields(cls)}
+
+
+KEYS: dict[str, Any] = {f"{s}.{k}": t for s, cls in SECTIONS.items() for k, t in _field_types(cls).items()}
+
+
+def _allowed(t: Any) -> str:
+    if t is bool:
+        return "true or false"
+    if t is int:
+        return "an integer"
+    if t is float:
+        return "a number"
+    if t is str:
+        return "a string"
+    return "a list of 3 numbers"
+
+
+def _coerce(key: str, value: Any) -> Any:
+    """Check a value's type against the key's field type; ints are accepted for floats."""
+    t = KEYS[key]
+    bad = ConfigError(f"{key} = {_show(value)}: must be {_allowed(t)}")
+    if t is bool:
+        if not isinstance(value, bool):
+            raise bad
+        return value
+    if t is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad
+        return value
+    if t is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad
+        return float(value)
+    if t is str:
+        if not isinstance(value, str):
+            raise bad
+        return value
+    origin = typing.get_origin(t)
+    if origin in (tuple, types.GenericAlias) or origin is tuple:
+        if not (isinstance(value, list | tuple) and len(value) == 3
+                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
+            raise bad
+        return tuple(float(v) for v in value)
+    raise bad  # pragma: no cover - every field type is handled above
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, tuple):
+        value = list(value)
+    return str(value)
+
+
+def _suggest(key: str) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(key, KEYS, n=1)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
+def check_key(key: str) -> None:
+    if key not in KEYS:
+        section = key.split(".", 1)[0]
+        if section not in SECTIONS:
+            raise ConfigError(f"{key}: unknown key; sections are {', '.join(SECTIONS)}{_suggest(key)}")
+        raise ConfigError(f"{key}: unknown key{_suggest(key)}")
+
+
+def parse_value(text: str) -> Any:
+    """Read a ``--set`` value as a TOML value; a bare word that is not TOML is a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_set(item: str) -> tuple[str, Any]:
+    """``key=value`` -> (key, value)."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: must be key=value, e.g. platform.speed_kmh=20")
+    key, text = item.split("=", 1)
+    key = key.strip()
+    check_key(key)
+    return key, parse_value(text.strip())
+
+
+def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested TOML tables -> dotted keys."""
+    out: dict[str, Any] = {}
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Dotted overrides from a TOML file; ConfigError for a missing or malformed file or key."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"--config {str(p)!r}: no such file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"--config {str(p)!r}: not valid TOML ({e})") from None
+    flat = flatten(data)
+    for k in flat:
+        check_key(k)
+    return flat
+
+
+def build(overrides: dict[str, Any] | None = None) -> Config:
+    """A Config from dotted overrides on top of the defaults; ConfigError for any bad key or value."""
+    overrides = dict(overrides or {})
+    per: dict[str, dict[str, Any]] = {s: {} for s in SECTIONS}
+    for key, value in overrides.items():
+        check_key(key)
+        section, name = key.split(".", 1)
+        per[section][name] = _coerce(key, value)
+    made: dict[str, Any] = {}
+    for section, cls in SECTIONS.items():
+        try:
+            made[section] = cls(**per[section])
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+    cfg = Config(**made)
+    _check_cross(cfg)
+    return cfg
+
+
+def _check_cross(cfg: Config) -> None:
+    if cfg.sim.t_max_s < cfg.sim.control_dt_s:
+        raise ConfigError(f"sim.t_max_s = {cfg.sim.t_max_s}: must be at least sim.control_dt_s")
+    if cfg.guidance.t_e_s >= cfg.sim.t_max_s:
+        raise ConfigError(f"guidance.t_e_s = {cfg.guidance.t_e_s}: must be less than sim.t_max_s")
+    if cfg.quad.actuators == "physical":
+        hover_sq = cfg.quad.mass_kg * cfg.quad.g / (4 * cfg.quad.b)
+        if cfg.quad.omega_max_radps <= math.sqrt(hover_sq):
+            raise ConfigError(f"quad.omega_max_radps = {cfg.quad.omega_max_radps}: must exceed the hover "
+                              f"speed {math.sqrt(hover_sq):.1f} rad/s")
+
+
+def resolve(config_file: str | None = None, preset: str | None = None,
+            sets: list[str] | None = None, base: dict[str, Any] | None = None) -> Config:
+    """Defaults < base < --config < --preset < --set (the CLI's order)."""
+    from quadsim.presets import preset_overrides
+
+    layered: dict[str, Any] = dict(base or {})
+    if config_file:
+        layered.update(load_toml(config_file))
+    if preset:
+        layered.update(preset_overrides(preset))
+    for item in sets or []:
+        k, v = parse_set(item)
+        layered[k] = v
+    return build(layered)
+
+
+def to_dict(cfg: Config) -> dict[str, dict[str, Any]]:
+    """Nested plain dict of every key (tuples as lists), for TOML, JSON and the sweep store."""
+    out: dict[str, dict[str, Any]] = {}
+    for section in SECTIONS:
+        obj = getattr(cfg, section)
+        out[section] = {f.name: (list(v) if isinstance(v := getattr(obj, f.name), tuple) else v)
+                        for f in fields(obj)}
+    return out
+
+
+def to_flat(cfg: Config) -> dict[str, Any]:
+    return flatten(to_dict(cfg))
+
+
+def to_toml(cfg: Config) -> str:
+    return tomli_w.dumps(to_dict(cfg))
+
+
+def replace(cfg: Config, **dotted: Any) -> Config:
+    """A copy with dotted overrides, e.g. ``replace(cfg, **{"platform.speed_kmh": 10})``."""
+    flat = to_flat(cfg)
+    flat.update(dotted)
+    return build(flat)

@@ -1,0 +1,133 @@
+"""Frame conventions: the only place where they are defined (see models/README.md).
+
+- World frame = MuJoCo's world: x, y horizontal, z up, gravity -z.
+- Body frame: x forward, y left, z up; plus configuration (rotor 1 on -x, 2 on +y, 3 on +x, 4 on -y).
+- Quaternions are MuJoCo's [w, x, y, z]; SciPy's [x, y, z, w] is converted only here.
+- Euler angles are 3-2-1 (yaw psi, pitch theta, roll phi): R = Rz(psi) Ry(theta) Rx(phi), body -> world.
+  With z up, positive theta tilts thrust towards +x and positive phi towards -y (Eqs. 10-11).
+- Free joint: qvel[0:3] is the world-frame linear velocity, qvel[3:6] the body-frame angular velocity.
+
+The ``*_s`` functions are scalar numba kernels used inside the compiled loops; the others are NumPy
+wrappers over ``(..., 4)`` / ``(..., 3)`` arrays for tests, plots and analysis.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def euler321_from_quat_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """(phi, theta, psi) in rad of the unit quaternion [w, x, y, z] (3-2-1)."""
+    sinp = 2.0 * (w * y - z * x)
+    if sinp > 1.0:
+        sinp = 1.0
+    elif sinp < -1.0:
+        sinp = -1.0
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = math.asin(sinp)
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return phi, theta, psi
+
+
+@njit(cache=True, inline="always")
+def quat_from_euler321_s(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Unit quaternion [w, x, y, z] of 3-2-1 Euler angles (rad)."""
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+@njit(cache=True, inline="always")
+def euler_rates_s(phi: float, theta: float, p: float, q: float, r: float) -> tuple[float, float, float]:
+    """Euler angle rates (phi_dot, theta_dot, psi_dot) from body rates (p, q, r), rad/s (3-2-1)."""
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    cth = math.cos(theta)
+    if abs(cth) < 1e-9:
+        cth = 1e-9 if cth >= 0 else -1e-9
+    tth = math.sin(theta) / cth
+    return (p + (q * sphi + r * cphi) * tth, q * cphi - r * sphi, (q * sphi + r * cphi) / cth)
+
+
+@njit(cache=True, inline="always")
+def body_z_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """Body +z axis in the world frame (third column of R)."""
+    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
+
+
+@njit(cache=True, inline="always")
+def rotate_s(w: float, x: float, y: float, z: float, vx: float, vy: float, vz: float
+             ) -> tuple[float, float, float]:
+    """R(q) v: a body-frame vector expressed in the world frame."""
+    # v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
+    cx = y * vz - z * vy
+    cy = z * vx - x * vz
+    cz = x * vy - y * vx
+    return (vx + 2.0 * (w * cx + y * cz - z * cy),
+            vy + 2.0 * (w * cy + z * cx - x * cz),
+            vz + 2.0 * (w * cz + x * cy - y * cx))
+
+
+def quat_wxyz_to_rotmat(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3), body -> world, of quaternions (..., 4) [w, x, y, z]."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    r = np.empty(q.shape[:-1] + (3, 3))
+    r[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    r[..., 0, 1] = 2 * (x * y - w * z)
+    r[..., 0, 2] = 2 * (x * z + w * y)
+    r[..., 1, 0] = 2 * (x * y + w * z)
+    r[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    r[..., 1, 2] = 2 * (y * z - w * x)
+    r[..., 2, 0] = 2 * (x * z - w * y)
+    r[..., 2, 1] = 2 * (y * z + w * x)
+    r[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
+
+
+def euler321_from_quat(q: np.ndarray) -> np.ndarray:
+    """(..., 3) array of (phi, theta, psi), rad, from quaternions (..., 4) [w, x, y, z]."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    phi = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    theta = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    psi = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([phi, theta, psi], axis=-1)
+
+
+def quat_from_euler321(e: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions [w, x, y, z] from (..., 3) Euler angles (phi, theta, psi), rad."""
+    e = np.asarray(e, dtype=float)
+    cr, sr = np.cos(e[..., 0] / 2), np.sin(e[..., 0] / 2)
+    cp, sp = np.cos(e[..., 1] / 2), np.sin(e[..., 1] / 2)
+    cy, sy = np.cos(e[..., 2] / 2), np.sin(e[..., 2] / 2)
+    return np.stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy], axis=-1)
+
+
+def world_to_body(q: np.ndarray, v_w: np.ndarray) -> np.ndarray:
+    """Express world-frame vectors (..., 3) in the body frame of quaternions (..., 4)."""
+    r = quat_wxyz_to_rotmat(q)
+    return np.einsum("...ji,...j->...i", r, np.asarray(v_w, dtype=float))
+
+
+def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    """MuJoCo [w, x, y, z] -> SciPy [x, y, z, w]."""
+    return np.roll(np.asarray(q, dtype=float), -1, axis=-1)
+
+
+def quat_xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    """SciPy [x, y, z, w] -> MuJoCo [w, x, y, z]."""
+    return np.roll(np.asarray(q, dtype=float), 1, axis=-1)
+
+
+def quat_angle_between(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Rotation angle (rad) taking orientation q1 to q2, (...,) for (..., 4) inputs."""
+    dot = np.abs(np.sum(np.asarray(q1) * np.asarray(q2), axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, -1.0, 1.0))

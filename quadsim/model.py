@@ -1,0 +1,170 @@
+"""Build the MuJoCo model from the parameters (MjSpec), and resolve names to indices once.
+
+``models/scene.xml`` holds the defaults; :func:`build_model` rewrites every physical number from
+:class:`~quadsim.params.QuadParams` and :class:`~quadsim.params.SimParams`, so changing ``m`` or ``J``
+in Python changes the engine. The only number MJCF cannot express is the per-dof damping of the free
+joint (MJCF gives one coefficient per joint): it is written into ``MjModel.dof_damping`` here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from quadsim.params import QuadParams, SimParams, hover_rotor_speed
+
+ROTOR_POS_UNIT = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))  # rotor j position / L (body x, y)
+YAW_SIGN = (-1.0, 1.0, -1.0, 1.0)  # sign of d Omega_j^2 about body +z (Eq. 16)
+ROTOR_PERP_INERTIA = 6e-4  # kg m^2, each rotor about its diameters (ours; >= J_v / 2 for a disc)
+ROTOR_HEIGHT_M = 0.0  # m, rotor centres of mass in the plane of C (discs drawn 2 cm above)
+
+_INTEGRATOR = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+
+
+def models_dir() -> Path:
+    """The folder holding the MJCF files (the source tree's ``models/`` or the installed copy)."""
+    here = Path(__file__).resolve().parent.parent / "models"
+    if (here / "scene.xml").exists():
+        return here
+    return Path(str(resources.files("quadsim.models")))
+
+
+@dataclass(frozen=True, slots=True)
+class ModelIndex:
+    """Indices into MjModel/MjData arrays, resolved once by name."""
+
+    body_quad: int
+    body_platform: int
+    mocap_platform: int
+    qpos_root: int  # qpos[qpos_root : qpos_root + 7] = position (world) and quaternion wxyz
+    qvel_root: int  # qvel[qvel_root : +3] = linear velocity (world), [+3 : +6] = angular (body)
+    qpos_rotor: tuple[int, int, int, int]
+    qvel_rotor: tuple[int, int, int, int]
+    actuator: tuple[int, int, int, int]
+    key_hover: int
+
+
+def index_model(m: mujoco.MjModel) -> ModelIndex:
+    """Resolve the names of models/README.md; KeyError naming the one that is missing."""
+
+    def nid(kind: mujoco.mjtObj, name: str) -> int:
+        i = mujoco.mj_name2id(m, kind, name)
+        if i < 0:
+            raise KeyError(f"model has no {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+        return i
+
+    bq = nid(mujoco.mjtObj.mjOBJ_BODY, "quadrotor")
+    bp = nid(mujoco.mjtObj.mjOBJ_BODY, "platform")
+    jroot = nid(mujoco.mjtObj.mjOBJ_JOINT, "root")
+    jr = [nid(mujoco.mjtObj.mjOBJ_JOINT, f"rotor{j}") for j in range(1, 5)]
+    act = tuple(nid(mujoco.mjtObj.mjOBJ_ACTUATOR, f"rotor{j}") for j in range(1, 5))
+    return ModelIndex(
+        body_quad=bq,
+        body_platform=bp,
+        mocap_platform=int(m.body_mocapid[bp]),
+        qpos_root=int(m.jnt_qposadr[jroot]),
+        qvel_root=int(m.jnt_dofadr[jroot]),
+        qpos_rotor=tuple(int(m.jnt_qposadr[j]) for j in jr),
+        qvel_rotor=tuple(int(m.jnt_dofadr[j]) for j in jr),
+        actuator=act,
+        key_hover=nid(mujoco.mjtObj.mjOBJ_KEY, "hover"),
+    )
+
+
+def hub_inertia(p: QuadParams) -> tuple[float, float, float]:
+    """Hub inertia so that the vehicle has J_x, J_y about C and yaw inertia J_z (models/README.md).
+
+    Rotors contribute their diameters' inertia and m_r L^2 (parallel axes). Their spin-axis inertia J_v
+    is not compensated in z: the rotors spin freely about z, so their J_v is not part of the inertia
+    that yaw torques see. The vehicle's yaw inertia with spinning rotors is exactly J_z.
+    """
+    mr, L, ip = p.rotor_mass_kg, p.arm_m, ROTOR_PERP_INERTIA
+    ixx = p.jx - 4 * ip - 2 * mr * L * L
+    iyy = p.jy - 4 * ip - 2 * mr * L * L
+    izz = p.jz - 4 * mr * L * L
+    if min(ixx, iyy, izz) <= 0 or ixx + iyy < izz or ixx + izz < iyy or iyy + izz < ixx:
+        raise ValueError(f"quad: J = ({p.jx}, {p.jy}, {p.jz}) is too small or not a rigid body's inertia "
+                         f"once the rotors (quad.rotor_mass_kg = {mr}) are taken out")
+    return (ixx, iyy, izz)
+
+
+def _spec(p: QuadParams, sp: SimParams) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec.from_file(str(models_dir() / "scene.xml"))
+    spec.option.timestep = sp.dt_s
+    spec.option.integrator = _INTEGRATOR[sp.integrator]
+    spec.option.gravity = [0.0, 0.0, -p.g]
+
+    hub = spec.body("quadrotor")
+    hub.mass = p.mass_kg - 4 * p.rotor_mass_kg
+    hub.inertia = list(hub_inertia(p))
+    hub.ipos = [0.0, 0.0, 0.0]
+    L = p.arm_m
+    for j in range(4):
+        ux, uy = ROTOR_POS_UNIT[j]
+        pos = [ux * L, uy * L, ROTOR_HEIGHT_M]
+        rb = spec.body(f"rotor{j + 1}")
+        rb.pos = pos
+        rb.mass = p.rotor_mass_kg
+        rb.inertia = [ROTOR_PERP_INERTIA, ROTOR_PERP_INERTIA, p.jv]
+        spec.site(f"thrust{j + 1}").pos = pos
+        act = spec.actuator(f"rotor{j + 1}")
+        act.gear = [0.0, 0.0, 1.0, 0.0, 0.0, YAW_SIGN[j] * p.d / p.b]
+        if p.actuators == "physical":
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.ctrlrange = [0.0, p.b * p.omega_max_radps**2]
+        else:
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    for name in ("arm_x", "arm_y"):
+        g = spec.geom(name)
+        size = list(g.size)
+        size[0 if name == "arm_x" else 1] = L
+        g.size = size
+
+    key = spec.key("hover")
+    omega_h = hover_rotor_speed(p)
+    s = p.spin_sign
+    key.qvel = [0.0] * 6 + [s[j] * omega_h for j in range(4)]
+    key.ctrl = [p.mass_kg * p.g / 4.0] * 4
+    return spec
+
+
+def build_model(p: QuadParams | None = None, sp: SimParams | None = None) -> tuple[mujoco.MjModel, ModelIndex]:
+    """Compile ``models/scene.xml`` with the given parameters.
+
+    Parameters
+    ----------
+    p, sp : the vehicle and the engine settings; ``None`` for the paper's (Table 1).
+
+    Returns
+    -------
+    (MjModel, ModelIndex). ``dof_damping`` of the free joint holds (K_x, K_y, K_z) for the world-frame
+    linear velocity and the body-rate damping of Eqs. 7-9 for the body angular velocity.
+    """
+    p = p or QuadParams()
+    sp = sp or SimParams()
+    m = _spec(p, sp).compile()
+    idx = index_model(m)
+    m.dof_damping[idx.qvel_root : idx.qvel_root + 3] = p.lin_damping
+    m.dof_damping[idx.qvel_root + 3 : idx.qvel_root + 6] = p.rot_damping
+    return m, idx
+
+
+def hover_state(p: QuadParams, z: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """qpos and qvel of hover at height z (m), rotors spinning at the hover speed."""
+    omega_h = hover_rotor_speed(p)
+    qpos = np.array([0.0, 0.0, z, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    qvel = np.array([0.0] * 6 + [s * omega_h for s in p.spin_sign])
+    return qpos, qvel
+
+
+__all__ = ["ModelIndex", "build_model", "hover_state", "hub_inertia", "index_model", "models_dir",
+           "ROTOR_POS_UNIT", "YAW_SIGN", "math"]

@@ -1,0 +1,331 @@
+"""Parameters of the vehicle, the loops and the simulation: the paper's Table 1 lives here.
+
+Every number that the paper gives is defined once, in this file, with its unit and the equation or
+table it comes from. Everything else (the MJCF build, the analytic models, the controller, the CLI
+defaults) reads it from here. Numbers the paper does not give are marked ``(ours)``.
+
+Units are SI throughout: m, s, kg, N, rad, rad/s (rotor speed included).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+ACTUATOR_MODES = ("ideal", "physical")
+GYRO_MODES = ("coherent", "paper", "off")
+YAW_DAMPING_READINGS = ("defs", "eq9")
+INTEGRATORS = ("euler", "implicitfast", "rk4")
+
+
+def _positive(owner: str, **values: float) -> None:
+    for name, v in values.items():
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{owner}.{name} = {v!r}: must be a finite number > 0")
+
+
+def _choice(owner: str, name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{owner}.{name} = {value!r}: must be one of {' | '.join(allowed)}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class QuadParams:
+    """The quadrotor of Table 1 (Eqs. 6-16).
+
+    Rotor numbering and frames are in ``models/README.md``: body x forward, y left, z up; rotor 1 on
+    -x, 2 on +y, 3 on +x, 4 on -y (derived from the signs of Eqs. 14-15 with z up).
+    """
+
+    mass_kg: float = 2.0  # kg, m (Table 1)
+    arm_m: float = 0.25  # m, L, rotor centre to C (Table 1)
+    b: float = 5e-5  # N s^2, thrust factor, F_j = b Omega_j^2 (Eq. 6, Table 1)
+    d: float = 1e-6  # N m s^2, drag factor, reaction torque d Omega_j^2 (Eq. 9, Table 1)
+    jx: float = 0.2  # kg m^2, J_x (Table 1)
+    jy: float = 0.2  # kg m^2, J_y (Table 1)
+    jz: float = 0.3  # kg m^2, J_z (Table 1)
+    jv: float = 1e-3  # kg m^2, J_v, each rotor about its spin axis (Eqs. 7-8, Table 1)
+    kx: float = 0.01  # N s/m, K_x, linear drag along world x (Eq. 10, Table 1)
+    ky: float = 0.01  # N s/m, K_y (Eq. 11)
+    kz: float = 0.01  # N s/m, K_z (Eq. 12)
+    kphi: float = 0.012  # K_phi; the roll damping torque is L K_phi phi_dot (Eq. 7, Table 1)
+    ktheta: float = 0.012  # K_theta; pitch damping torque L K_theta theta_dot (Eq. 8)
+    kpsi: float = 0.012  # K_psi; yaw damping torque L K_psi psi_dot ("defs") or K_psi psi_dot (Eq. 9)
+    g: float = 9.81  # m/s^2 (Sec. 2)
+    actuators: str = "ideal"  # "ideal": signed Omega^2 allowed; "physical": 0 <= Omega <= omega_max
+    omega_max_radps: float = 1000.0  # rad/s, rotor speed limit in "physical" mode (ours)
+    gyro: str = "coherent"  # rotor gyroscopic coupling: "coherent" | "paper" | "off" (docs/paper-notes.md)
+    yaw_damping: str = "defs"  # "defs": c_psi = L K_psi / J_z (after Eq. 22); "eq9": K_psi / J_z
+    rotor_mass_kg: float = 0.05  # kg, each rotor body; compensated in the hub so the total is m (ours)
+
+    def __post_init__(self) -> None:
+        _positive("quad", mass_kg=self.mass_kg, arm_m=self.arm_m, b=self.b, d=self.d, jx=self.jx,
+                  jy=self.jy, jz=self.jz, jv=self.jv, g=self.g, omega_max_radps=self.omega_max_radps,
+                  rotor_mass_kg=self.rotor_mass_kg)
+        for name in ("kx", "ky", "kz", "kphi", "ktheta", "kpsi"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"quad.{name} = {v!r}: must be a finite number >= 0")
+        _choice("quad", "actuators", self.actuators, ACTUATOR_MODES)
+        _choice("quad", "gyro", self.gyro, GYRO_MODES)
+        _choice("quad", "yaw_damping", self.yaw_damping, YAW_DAMPING_READINGS)
+        if 4 * self.rotor_mass_kg >= self.mass_kg:
+            raise ValueError(f"quad.rotor_mass_kg = {self.rotor_mass_kg!r}: four rotors must weigh less "
+                             f"than quad.mass_kg = {self.mass_kg!r}")
+
+    @property
+    def rot_damping(self) -> tuple[float, float, float]:
+        """Damping torque coefficients about body x, y, z, N m s (Eqs. 7-9; c_phi J_x etc.)."""
+        kz = self.arm_m * self.kpsi if self.yaw_damping == "defs" else self.kpsi
+        return (self.arm_m * self.kphi, self.arm_m * self.ktheta, kz)
+
+    @property
+    def lin_damping(self) -> tuple[float, float, float]:
+        """Drag force coefficients along world x, y, z, N s/m (Eqs. 10-12)."""
+        return (self.kx, self.ky, self.kz)
+
+    @property
+    def inertia(self) -> tuple[float, float, float]:
+        """(J_x, J_y, J_z), kg m^2."""
+        return (self.jx, self.jy, self.jz)
+
+    @property
+    def spin_sign(self) -> tuple[float, float, float, float]:
+        """Direction of each rotor's angular momentum along body +z per unit Omega_j (see models/README.md).
+
+        "coherent": a rotor whose reaction torque is +d Omega^2 about +z (rotors 2 and 4, Eq. 9) spins
+        about -z, so h_z = J_v (Omega_1 - Omega_2 + Omega_3 - Omega_4) = J_v Omega_e.
+        "paper": the sign that reproduces Eqs. 7-8 as printed, h_z = -J_v Omega_e.
+        "off": no gyroscopic coupling.
+        """
+        if self.gyro == "coherent":
+            return (1.0, -1.0, 1.0, -1.0)
+        if self.gyro == "paper":
+            return (-1.0, 1.0, -1.0, 1.0)
+        return (0.0, 0.0, 0.0, 0.0)
+
+
+def hover_rotor_speed(p: QuadParams) -> float:
+    """Rotor speed that holds hover with four equal rotors, rad/s: Omega = sqrt(m g / (4 b)) (Eq. 12)."""
+    return math.sqrt(p.mass_kg * p.g / (4.0 * p.b))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LoopGains:
+    """PD/PI gains of one second-order error loop (Eqs. 41-44 and 47-50)."""
+
+    kp: float  # 1/s for the PI velocity loop (2 zeta omega), 1/s^2 for the PD attitude loop (omega^2)
+    ki_or_kd: float  # 1/s^2 (omega^2) for PI, 1/s (2 zeta omega) for PD
+
+    @staticmethod
+    def pi_from_bandwidth(omega: float, zeta: float) -> LoopGains:
+        """K_pp = 2 zeta omega, K_pi = omega^2 (Eqs. 43-44)."""
+        _positive("control", omega=omega, zeta=zeta)
+        return LoopGains(kp=2.0 * zeta * omega, ki_or_kd=omega * omega)
+
+    @staticmethod
+    def pd_from_bandwidth(omega: float, zeta: float) -> LoopGains:
+        """K_sp = omega^2, K_sd = 2 zeta omega (Eqs. 49-50)."""
+        _positive("control", omega=omega, zeta=zeta)
+        return LoopGains(kp=omega * omega, ki_or_kd=2.0 * zeta * omega)
+
+
+# Table 1 and Section 8 numbers that are not vehicle parameters.
+PAPER_OMEGA_P = 31.4  # rad/s, primary (velocity) loop bandwidth (= 5 Hz with pi = 3.14), Table 1
+PAPER_OMEGA_S = 94.2  # rad/s, secondary (attitude) loop bandwidth (= 15 Hz), Table 1
+PAPER_ZETA = 0.707  # damping ratio of both loops, Table 1
+PAPER_TRACK_H = 50.0  # m, racetrack length H (Table 1, Fig. 2)
+PAPER_TRACK_RHO = 15.0  # m, turn radius rho (Table 1)
+PAPER_TRACK_D = 50.0  # m, distance D from O to the near straight (Table 1)
+PAPER_TRACK_Z0 = 2.0  # m, platform height z_0 (Sec. 8)
+PAPER_START_SEC8 = (50.0, 50.0, 2.0)  # m, "x_T0 = 50 m, y_T0 = 50 m, z_T0 = 2 m" (Sec. 8)
+PAPER_DT = 1e-3  # s, solver step (Table 1)
+PAPER_VEL_LIMIT = 15.0  # m/s per component (Sec. 8)
+PAPER_RATE_LIMIT = 5.0  # rad/s per component (Sec. 8)
+PAPER_V_PE = 0.1  # m/s, initial engagement speed (Sec. 8)
+PAPER_T_E = 0.01  # s, ramp time to v_pe (Sec. 8)
+PAPER_FORCE_MAX = 100.0  # N, disturbance force amplitude (Sec. 8)
+PAPER_TORQUE_MAX = 50.0  # N m, disturbance torque amplitude (Sec. 8)
+PAPER_CAPTURE = 0.1  # m, miss distance that ends the run (Sec. 8)
+PAPER_PI = 3.14  # "pi = 3.14" (after Eq. 3)
+
+# Table 2 of the paper: (speed km/h, law) -> (engagement duration s, max speed m/s).
+PAPER_TABLE2 = {
+    (10, "BPG"): (6.516, 25.981),
+    (10, "LHG"): (5.098, 37.180),
+    (20, "BPG"): (10.182, 25.981),
+    (20, "LHG"): (5.306, 26.323),
+    (30, "BPG"): (10.215, 25.981),
+    (30, "LHG"): (8.041, 25.779),
+}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SimParams:
+    """Engine settings (ours unless noted)."""
+
+    dt_s: float = PAPER_DT  # s, physics step (Table 1 "Solver Step")
+    integrator: str = "rk4"  # MuJoCo integrator: euler | implicitfast | rk4
+    control_dt_s: float = PAPER_DT  # s, control period; an integer multiple of dt_s
+    seed: int = 0  # seed of the run's numpy.random.Generator (disturbances)
+    t_max_s: float = 30.0  # s, timeout (ours)
+    capture_m: float = PAPER_CAPTURE  # m, the run ends when the miss distance drops below this (Sec. 8)
+    divergence_m: float = 1e4  # m, |position| beyond which the run is declared diverged (ours)
+
+    def __post_init__(self) -> None:
+        _positive("sim", dt_s=self.dt_s, control_dt_s=self.control_dt_s, t_max_s=self.t_max_s,
+                  capture_m=self.capture_m, divergence_m=self.divergence_m)
+        _choice("sim", "integrator", self.integrator, INTEGRATORS)
+        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
+            raise ValueError(f"sim.seed = {self.seed!r}: must be an integer >= 0")
+        n_substeps(self)
+
+    @property
+    def n_substeps(self) -> int:
+        return n_substeps(self)
+
+
+def n_substeps(sp: SimParams) -> int:
+    """Physics steps per control step; ValueError unless control_dt_s is an integer multiple of dt_s."""
+    ratio = sp.control_dt_s / sp.dt_s
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        raise ValueError(f"sim.control_dt_s = {sp.control_dt_s!r}: must be an integer multiple of "
+                         f"sim.dt_s = {sp.dt_s!r}")
+    return int(n)
+
+
+def default_quad() -> QuadParams:
+    """The paper's vehicle (Table 1)."""
+    return QuadParams()
+
+
+def _finite(owner: str, **values: float) -> None:
+    for name, v in values.items():
+        if not (isinstance(v, int | float) and math.isfinite(v)):
+            raise ValueError(f"{owner}.{name} = {v!r}: must be a finite number")
+
+
+def _nonneg(owner: str, **values: float) -> None:
+    for name, v in values.items():
+        if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+            raise ValueError(f"{owner}.{name} = {v!r}: must be a finite number >= 0")
+
+
+PATHS = ("racetrack", "line", "circle", "static")
+LAWS = ("bpg", "lhg", "pn")
+LOS_READINGS = ("coherent", "literal", "swapped")
+AERO_ANGLE_READINGS = ("none", "actual", "commanded")
+SPEED_MODES = ("constant", "measured")
+NO_ROOT_READINGS = ("pursuit", "clamp")
+THRUST_READINGS = ("norm", "projection")
+FEEDFORWARD_READINGS = ("none", "difference")
+LIMIT_READINGS = ("command", "state", "off")
+ATTITUDE_MODELS = ("exact", "paper")
+DISTRIBUTIONS = ("uniform", "normal", "bang")
+STARTUPS = ("velocity_ramp", "none")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlatformParams:
+    """The moving land platform (Sec. 5, Eqs. 23-24, Fig. 2)."""
+
+    path: str = "racetrack"  # racetrack | line | circle | static
+    speed_kmh: float = 30.0  # km/h, v_T (Table 2 uses 10, 20, 30)
+    start_m: tuple[float, float, float] = PAPER_START_SEC8  # m, T_0; the racetrack is translated there
+    heading_deg: float = -90.0  # deg from +x towards +y: direction of travel at T_0 (gamma_t, Eq. 2)
+    track_h_m: float = PAPER_TRACK_H  # m, H
+    track_rho_m: float = PAPER_TRACK_RHO  # m, rho; also the circle's radius
+    track_d_m: float = PAPER_TRACK_D  # m, D (only where the start is "eq23")
+    pi: float = math.pi  # the value of pi in Eqs. 2 and 24 (the paper prints 3.14)
+
+    def __post_init__(self) -> None:
+        _choice("platform", "path", self.path, PATHS)
+        _nonneg("platform", speed_kmh=self.speed_kmh)
+        _finite("platform", heading_deg=self.heading_deg)
+        _positive("platform", track_h_m=self.track_h_m, track_rho_m=self.track_rho_m, pi=self.pi)
+        _finite("platform", track_d_m=self.track_d_m)
+        if self.path == "racetrack" and self.track_h_m < 2 * self.track_rho_m:
+            raise ValueError(f"platform.track_h_m = {self.track_h_m!r}: must be >= 2 * platform.track_rho_m")
+        if not (len(self.start_m) == 3 and all(isinstance(v, int | float) and math.isfinite(v)
+                                               for v in self.start_m)):
+            raise ValueError(f"platform.start_m = {list(self.start_m)!r}: must be 3 finite numbers [x, y, z]")
+
+    @property
+    def speed_mps(self) -> float:
+        return self.speed_kmh / 3.6
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GuidanceParams:
+    """Guidance laws (Sec. 6) and the readings of their ambiguous points (docs/paper-notes.md)."""
+
+    law: str = "lhg"  # bpg (Eqs. 25-31) | lhg (Eqs. 32-38) | pn (proportional navigation, ours)
+    pn_gain: float = 3.0  # navigation constant N of PN
+    los: str = "coherent"  # Eqs. 3-4 and 25-26: coherent | literal | swapped
+    aero_angles: str = "none"  # alpha, beta of Eqs. 27-31 from: none | actual | commanded attitude
+    speed_mode: str = "constant"  # v_C in Eqs. 37-38 after the ramp: constant | measured
+    speed_mps: float = 15.0  # m/s, v_C when speed_mode = "constant" (ours)
+    lhg_no_root: str = "pursuit"  # Eq. 37 without a real root: pursuit (fly the LOS) | clamp
+    startup: str = "velocity_ramp"  # Sec. 8 start: velocity_ramp (v_C 0 -> v_pe over t_e) | none
+    v_pe_mps: float = PAPER_V_PE  # m/s, initial engagement speed (Sec. 8)
+    t_e_s: float = PAPER_T_E  # s, time to reach v_pe (Sec. 8)
+
+    def __post_init__(self) -> None:
+        _choice("guidance", "law", self.law, LAWS)
+        _choice("guidance", "los", self.los, LOS_READINGS)
+        _choice("guidance", "aero_angles", self.aero_angles, AERO_ANGLE_READINGS)
+        _choice("guidance", "speed_mode", self.speed_mode, SPEED_MODES)
+        _choice("guidance", "lhg_no_root", self.lhg_no_root, NO_ROOT_READINGS)
+        _choice("guidance", "startup", self.startup, STARTUPS)
+        _positive("guidance", pn_gain=self.pn_gain, speed_mps=self.speed_mps, v_pe_mps=self.v_pe_mps,
+                  t_e_s=self.t_e_s)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControlParams:
+    """The two-stage controller (Sec. 7) and the readings of its ambiguous points."""
+
+    omega_p: float = PAPER_OMEGA_P  # rad/s, velocity loop bandwidth (Table 1)
+    zeta_p: float = PAPER_ZETA  # velocity loop damping ratio
+    omega_s: float = PAPER_OMEGA_S  # rad/s, attitude loop bandwidth
+    zeta_s: float = PAPER_ZETA  # attitude loop damping ratio
+    gravity_ff: bool = True  # add g to u_z (the paper "ignores it in design": false)
+    thrust: str = "norm"  # u_F = |u_p| (norm) | u_z / (c(theta) c(phi)) (projection)
+    feedforward: str = "difference"  # x_pd_dot (Eq. 40) and x_sd_ddot (Eq. 46): none | difference
+    attitude_model: str = "exact"  # Eqs. 45-46 with Euler rates as body rates (paper) | exact kinematics
+    limits: str = "command"  # the 15 m/s and 5 rad/s limits act on: command | state | off
+    vel_limit_mps: float = PAPER_VEL_LIMIT  # m/s per component (Sec. 8)
+    rate_limit_radps: float = PAPER_RATE_LIMIT  # rad/s per component (Sec. 8)
+    tilt_max_deg: float = 80.0  # deg, limit on the commanded roll and pitch (ours; 90 = none)
+
+    def __post_init__(self) -> None:
+        _positive("control", omega_p=self.omega_p, zeta_p=self.zeta_p, omega_s=self.omega_s,
+                  zeta_s=self.zeta_s, vel_limit_mps=self.vel_limit_mps,
+                  rate_limit_radps=self.rate_limit_radps, tilt_max_deg=self.tilt_max_deg)
+        if not isinstance(self.gravity_ff, bool):
+            raise ValueError(f"control.gravity_ff = {self.gravity_ff!r}: must be true or false")
+        _choice("control", "thrust", self.thrust, THRUST_READINGS)
+        _choice("control", "feedforward", self.feedforward, FEEDFORWARD_READINGS)
+        _choice("control", "attitude_model", self.attitude_model, ATTITUDE_MODELS)
+        _choice("control", "limits", self.limits, LIMIT_READINGS)
+        if self.tilt_max_deg > 90:
+            raise ValueError(f"control.tilt_max_deg = {self.tilt_max_deg!r}: must be in (0, 90]")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DisturbanceParams:
+    """Random force and torque on the vehicle (Sec. 8: maximum amplitudes 100 N and 50 N m)."""
+
+    enabled: bool = True
+    force_max_n: float = PAPER_FORCE_MAX  # N, per world axis
+    torque_max_nm: float = PAPER_TORQUE_MAX  # N m, per body axis
+    distribution: str = "uniform"  # uniform in [-max, max] | normal (3 sigma = max, clipped) | bang (+-max)
+    hold_s: float = PAPER_DT  # s, each sample is held this long (Simulink's block default is 0.1 s)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"disturbance.enabled = {self.enabled!r}: must be true or false")
+        _nonneg("disturbance", force_max_n=self.force_max_n, torque_max_nm=self.torque_max_nm)
+        _choice("disturbance", "distribution", self.distribution, DISTRIBUTIONS)
+        _positive("disturbance", hold_s=self.hold_s)
