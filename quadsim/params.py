@@ -216,10 +216,10 @@ PATHS = ("racetrack", "line", "circle", "static")
 LAWS = ("bpg", "lhg", "pn")
 LOS_READINGS = ("coherent", "literal", "swapped")
 AERO_ANGLE_READINGS = ("none", "actual", "commanded")
-SPEED_MODES = ("constant", "measured")
+SPEED_MODES = ("schedule", "constant", "measured")
 NO_ROOT_READINGS = ("pursuit", "clamp")
 THRUST_READINGS = ("norm", "projection")
-FEEDFORWARD_READINGS = ("none", "difference")
+FEEDFORWARD_READINGS = ("none", "velocity", "difference")
 LIMIT_READINGS = ("command", "state", "off")
 ATTITUDE_MODELS = ("exact", "paper")
 DISTRIBUTIONS = ("uniform", "normal", "bang")
@@ -264,8 +264,9 @@ class GuidanceParams:
     pn_gain: float = 3.0  # navigation constant N of PN
     los: str = "coherent"  # Eqs. 3-4 and 25-26: coherent | literal | swapped
     aero_angles: str = "none"  # alpha, beta of Eqs. 27-31 from: none | actual | commanded attitude
-    speed_mode: str = "constant"  # v_C in Eqs. 37-38 after the ramp: constant | measured
-    speed_mps: float = 15.0  # m/s, v_C when speed_mode = "constant" (ours)
+    speed_mode: str = "schedule"  # v_C in Eqs. 37-38 after the ramp: schedule | constant | measured
+    speed_mps: float = 15.0  # m/s, the design v_C of "schedule" and "constant" (ours)
+    accel_mps2: float = 10.0  # m/s^2, how fast "schedule" raises v_C from v_pe to speed_mps (ours)
     lhg_no_root: str = "pursuit"  # Eq. 37 without a real root: pursuit (fly the LOS) | clamp
     startup: str = "velocity_ramp"  # Sec. 8 start: velocity_ramp (v_C 0 -> v_pe over t_e) | none
     v_pe_mps: float = PAPER_V_PE  # m/s, initial engagement speed (Sec. 8)
@@ -279,7 +280,7 @@ class GuidanceParams:
         _choice("guidance", "lhg_no_root", self.lhg_no_root, NO_ROOT_READINGS)
         _choice("guidance", "startup", self.startup, STARTUPS)
         _positive("guidance", pn_gain=self.pn_gain, speed_mps=self.speed_mps, v_pe_mps=self.v_pe_mps,
-                  t_e_s=self.t_e_s)
+                  t_e_s=self.t_e_s, accel_mps2=self.accel_mps2)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -291,8 +292,9 @@ class ControlParams:
     omega_s: float = PAPER_OMEGA_S  # rad/s, attitude loop bandwidth
     zeta_s: float = PAPER_ZETA  # attitude loop damping ratio
     gravity_ff: bool = True  # add g to u_z (the paper "ignores it in design": false)
-    thrust: str = "norm"  # u_F = |u_p| (norm) | u_z / (c(theta) c(phi)) (projection)
-    feedforward: str = "difference"  # x_pd_dot (Eq. 40) and x_sd_ddot (Eq. 46): none | difference
+    antiwindup: bool = True  # hold the horizontal integral while the attitude loop saturates (ours)
+    thrust: str = "projection"  # u_F = u_z / (c(theta) c(phi)) (projection) | |u_p| (norm)
+    feedforward: str = "velocity"  # none | velocity (x_pd_dot of Eq. 40) | difference (and x_sd_ddot, Eq. 46)
     attitude_model: str = "exact"  # Eqs. 45-46 with Euler rates as body rates (paper) | exact kinematics
     limits: str = "command"  # the 15 m/s and 5 rad/s limits act on: command | state | off
     vel_limit_mps: float = PAPER_VEL_LIMIT  # m/s per component (Sec. 8)
@@ -303,8 +305,9 @@ class ControlParams:
         _positive("control", omega_p=self.omega_p, zeta_p=self.zeta_p, omega_s=self.omega_s,
                   zeta_s=self.zeta_s, vel_limit_mps=self.vel_limit_mps,
                   rate_limit_radps=self.rate_limit_radps, tilt_max_deg=self.tilt_max_deg)
-        if not isinstance(self.gravity_ff, bool):
-            raise ValueError(f"control.gravity_ff = {self.gravity_ff!r}: must be true or false")
+        for name in ("gravity_ff", "antiwindup"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"control.{name} = {getattr(self, name)!r}: must be true or false")
         _choice("control", "thrust", self.thrust, THRUST_READINGS)
         _choice("control", "feedforward", self.feedforward, FEEDFORWARD_READINGS)
         _choice("control", "attitude_model", self.attitude_model, ATTITUDE_MODELS)

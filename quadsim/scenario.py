@@ -1,0 +1,142 @@
+"""Platform paths: point T of the moving land platform as a pure function of time (Sec. 5).
+
+Paths (``platform.path``):
+
+- ``racetrack``: Eqs. 23-24 closed into a loop. From T_0 the platform drives a straight of length
+  H - 2 rho along its heading (gamma_t = -pi/2 in the paper: -y), turns through a semicircle of radius
+  rho to the left (Eq. 24: psi from pi down to 0, with the configured value of pi), drives the
+  parallel straight back, and closes the loop with a second semicircle. The paper gives only the first
+  three segments; the fourth makes the path periodic. The whole track is translated so that T_0 is
+  ``platform.start_m`` and rotated so that the first straight runs along ``platform.heading_deg``.
+- ``line``: constant velocity along ``heading_deg``.
+- ``circle``: radius rho, counter-clockwise, starting at T_0 heading along ``heading_deg``.
+- ``static``: T stays at T_0.
+- a user-supplied callable ``f(t) -> (pos (T, 3), vel (T, 3))`` through the Python API: it is
+  tabulated at every control step before the run (:func:`tabulate`).
+
+Speeds are km/h at the config edge (``platform.speed_kmh``) and m/s here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+from quadsim.params import PlatformParams
+
+PATH_CODES = {"racetrack": 0, "line": 1, "circle": 2, "static": 3, "table": 4}
+
+# Layout of the platform part of the per-run parameter vector (see quadsim.kernel).
+PL_PATH, PL_V, PL_X0, PL_Y0, PL_Z0, PL_HEADING, PL_H, PL_RHO, PL_PI = range(9)
+PL_SIZE = 9
+
+
+def platform_vector(pp: PlatformParams) -> np.ndarray:
+    """The platform's numbers as the float vector the compiled kernels read (layout PL_*)."""
+    v = np.zeros(PL_SIZE)
+    v[PL_PATH] = PATH_CODES[pp.path]
+    v[PL_V] = pp.speed_mps
+    v[PL_X0], v[PL_Y0], v[PL_Z0] = pp.start_m
+    v[PL_HEADING] = math.radians(pp.heading_deg)
+    v[PL_H] = pp.track_h_m
+    v[PL_RHO] = pp.track_rho_m
+    v[PL_PI] = pp.pi
+    return v
+
+
+@njit(cache=True)
+def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
+    """Point T at time t (s): (x, y, z, vx, vy, vz, yaw), m, m/s, rad; pl laid out as PL_*."""
+    code = int(pl[PL_PATH])
+    v = pl[PL_V]
+    x0, y0, z0 = pl[PL_X0], pl[PL_Y0], pl[PL_Z0]
+    hx, hy = math.cos(pl[PL_HEADING]), math.sin(pl[PL_HEADING])  # heading unit vector
+    lx, ly = -hy, hx  # its left
+    rho = pl[PL_RHO]
+    if code == 3 or v == 0.0:
+        return x0, y0, z0, 0.0, 0.0, 0.0, pl[PL_HEADING]
+    if code == 1:
+        return x0 + v * t * hx, y0 + v * t * hy, z0, v * hx, v * hy, 0.0, pl[PL_HEADING]
+    if code == 2:
+        a = v * t / rho
+        cx, cy = x0 + rho * lx, y0 + rho * ly
+        px = cx - rho * math.cos(a) * lx + rho * math.sin(a) * hx
+        py = cy - rho * math.cos(a) * ly + rho * math.sin(a) * hy
+        vxx = v * (math.sin(a) * lx + math.cos(a) * hx)
+        vyy = v * (math.sin(a) * ly + math.cos(a) * hy)
+        return px, py, z0, vxx, vyy, 0.0, math.atan2(vyy, vxx)
+    # racetrack, Eqs. 23-24 closed into a loop (module docstring)
+    pi = pl[PL_PI]
+    straight = pl[PL_H] - 2.0 * rho
+    arc = pi * rho
+    s = (v * t) % (2.0 * straight + 2.0 * arc)
+    if s < straight:  # T0 -> T1
+        a_s, a_l, d_s, d_l = s, 0.0, 1.0, 0.0
+    elif s < straight + arc:  # T1 -> T2, Eq. 23 middle row with psi of Eq. 24
+        psi = pi - (s - straight) / rho
+        a_s = straight + rho * math.sin(psi)
+        a_l = rho + rho * math.cos(psi)
+        d_s, d_l = -math.cos(psi), math.sin(psi)
+    elif s < 2.0 * straight + arc:  # T2 -> back along the far straight
+        a_s = straight - (s - straight - arc)
+        a_l = 2.0 * rho
+        d_s, d_l = -1.0, 0.0
+    else:  # closing semicircle, the mirror image of the first
+        psi = pi - (s - 2.0 * straight - arc) / rho
+        a_s = -rho * math.sin(psi)
+        a_l = rho - rho * math.cos(psi)
+        d_s, d_l = math.cos(psi), -math.sin(psi)
+    px = x0 + a_s * hx + a_l * lx
+    py = y0 + a_s * hy + a_l * ly
+    vxx = v * (d_s * hx + d_l * lx)
+    vyy = v * (d_s * hy + d_l * ly)
+    return px, py, z0, vxx, vyy, 0.0, math.atan2(vyy, vxx)
+
+
+@njit(cache=True)
+def _platform_many(t: np.ndarray, pl: np.ndarray, out: np.ndarray) -> None:
+    for i in range(t.shape[0]):
+        r = platform_s(t[i], pl)
+        for k in range(7):
+            out[i, k] = r[k]
+
+
+def platform_state(t: np.ndarray, pp: PlatformParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Point T along the configured path.
+
+    Parameters
+    ----------
+    t : (T,) times, s.
+    pp : the platform's parameters.
+
+    Returns
+    -------
+    pos (T, 3) m, vel (T, 3) m/s, yaw (T,) rad: world frame; yaw is the direction of travel
+    (gamma_t of Eq. 2).
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    out = np.empty((t.shape[0], 7))
+    _platform_many(t, platform_vector(pp), out)
+    return out[:, 0:3], out[:, 3:6], out[:, 6]
+
+
+def racetrack_times(pp: PlatformParams) -> tuple[float, float]:
+    """(t_1, t_2) of Eq. 24: the end of the first straight and of the first semicircle, s."""
+    v = pp.speed_mps
+    t1 = (pp.track_h_m - 2 * pp.track_rho_m) / v
+    return t1, t1 + pp.pi * pp.track_rho_m / v
+
+
+def tabulate(fn: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], t: np.ndarray) -> np.ndarray:
+    """A user path ``fn(t) -> (pos (T, 3), vel (T, 3))`` sampled at times t: (T, 7) rows as platform_s."""
+    t = np.asarray(t, dtype=float)
+    pos, vel = fn(t)
+    pos = np.asarray(pos, dtype=float).reshape(t.shape[0], 3)
+    vel = np.asarray(vel, dtype=float).reshape(t.shape[0], 3)
+    if not (np.isfinite(pos).all() and np.isfinite(vel).all()):
+        raise ValueError("platform callable returned non-finite positions or velocities")
+    yaw = np.arctan2(vel[:, 1], vel[:, 0])
+    return np.column_stack([pos, vel, yaw])
