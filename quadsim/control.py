@@ -108,19 +108,27 @@ def torque_exact_s(ax: float, ay: float, az: float, phi: float, theta: float,
 # ---- NumPy wrappers (tests) --------------------------------------------------------------------
 
 
+@njit(cache=True)
+def _velocity_pi_many(v, c, integ, ff, damp, kpp, kpi, g_ff, out):
+    for i in range(v.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = velocity_pi_s(
+            v[i, 0], v[i, 1], v[i, 2], c[i, 0], c[i, 1], c[i, 2], integ[i, 0], integ[i, 1], integ[i, 2],
+            ff[i, 0], ff[i, 1], ff[i, 2], kpp, kpi, damp[0], damp[1], damp[2], g_ff)
+
+
 def velocity_pi(gains: LoopGains, integral: np.ndarray, v: np.ndarray, v_cmd: np.ndarray, dt: float,
                 damping: np.ndarray | None = None, feedforward: np.ndarray | None = None,
                 g_ff: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """One step of the PI velocity law, Eq. 40, over (N, 3) arrays.
+    """One step of the PI velocity law, Eq. 40, over (N, 3) arrays (the compiled loop's kernel).
 
     Returns (u_p (N, 3) m/s^2, the new integral (N, 3) m). The integral is advanced after u_p is
     formed (forward Euler), as the compiled loop does.
     """
-    v = np.atleast_2d(np.asarray(v, dtype=float))
-    c = np.broadcast_to(np.asarray(v_cmd, dtype=float), v.shape)
-    i = np.broadcast_to(np.asarray(integral, dtype=float), v.shape)
+    v = np.ascontiguousarray(np.atleast_2d(np.asarray(v, dtype=float)))
+    c = np.ascontiguousarray(np.broadcast_to(np.asarray(v_cmd, dtype=float), v.shape))
+    i = np.ascontiguousarray(np.broadcast_to(np.asarray(integral, dtype=float), v.shape))
     damp = np.zeros(3) if damping is None else np.asarray(damping, dtype=float)
-    ff = np.zeros_like(v) if feedforward is None else np.broadcast_to(feedforward, v.shape)
-    u = ff + damp * v + gains.kp * (c - v) + gains.ki_or_kd * i
-    u = u + np.array([0.0, 0.0, g_ff])
+    ff = np.zeros_like(v) if feedforward is None else np.ascontiguousarray(np.broadcast_to(feedforward, v.shape))
+    u = np.empty_like(v)
+    _velocity_pi_many(v, c, i, ff, damp, gains.kp, gains.ki_or_kd, g_ff, u)
     return u, i + (c - v) * dt

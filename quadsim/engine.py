@@ -30,6 +30,18 @@ def _libmujoco() -> ctypes.CDLL:
     return ctypes.CDLL(libs[0])
 
 
+LAST_WARNINGS: list[str] = []
+
+
+def _quiet_warning(msg: str) -> None:
+    """MuJoCo's warnings are counted in MjData.warning and end the run as diverged; keep their text
+    here instead of printing it to stdout (which carries JSON) and MUJOCO_LOG.TXT."""
+    LAST_WARNINGS.append(str(msg))
+    del LAST_WARNINGS[:-20]
+
+
+mujoco.set_mju_user_warning(_quiet_warning)
+
 _LIB = _libmujoco()
 _mj_step = _LIB.mj_step
 _mj_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p]

@@ -1,0 +1,153 @@
+"""Closed-loop engagements on the engine: behaviour, determinism, termination and the CLI contract."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from quadsim import config, disturbance, sim
+from quadsim.log import load_csv, save_csv
+
+QUIET = ["disturbance.enabled=false"]
+
+
+def _cfg(*sets: str) -> config.Config:
+    return config.resolve(sets=list(sets))
+
+
+def test_captured_run_ends_below_capture_radius() -> None:
+    res = sim.run(_cfg("platform.speed_kmh=20"))
+    assert res.status == "captured"
+    m, tr = res.metrics, res.traj
+    assert m["miss_m"] < 0.1 and m["min_miss_m"] <= m["miss_m"]
+    # t_F is the first logged time with miss < capture; every earlier row is outside it
+    first = int(np.argmax(tr.miss < 0.1))
+    assert tr.t[first] == m["t_final_s"]
+    assert (tr.miss[:first] >= 0.1).all()
+    # the logged miss is |C - T| (Eq. 5)
+    np.testing.assert_allclose(tr.miss, np.linalg.norm(tr.pos - tr.pos_T, axis=1), rtol=1e-12)
+    # max speed is the max of Eq. 1 over the logged states
+    np.testing.assert_allclose(m["max_speed_mps"], np.linalg.norm(tr.vel, axis=1).max(), rtol=1e-12)
+
+
+def test_same_seed_same_bits_other_seed_other_bits() -> None:
+    a = sim.run(_cfg("sim.seed=7", "sim.t_max_s=2"))
+    b = sim.run(_cfg("sim.seed=7", "sim.t_max_s=2"))
+    c = sim.run(_cfg("sim.seed=8", "sim.t_max_s=2"))
+    np.testing.assert_array_equal(a.traj.table(), b.traj.table())
+    assert {k: v for k, v in a.metrics.items() if k != "wall_s"} == {k: v for k, v in b.metrics.items()
+                                                                    if k != "wall_s"}
+    assert not np.array_equal(a.traj.pos, c.traj.pos)
+
+
+def test_disturbance_stream_is_chunk_invariant() -> None:
+    dp = config.build({}).disturbance
+    for dist in ("uniform", "normal", "bang"):
+        dpx = config.build({"disturbance.distribution": dist}).disturbance
+        whole = disturbance.draw(disturbance.generator(3), dpx, 1000)
+        g = disturbance.generator(3)
+        parts = np.vstack([disturbance.draw(g, dpx, 300), disturbance.draw(g, dpx, 700)])
+        np.testing.assert_array_equal(whole, parts)
+        assert np.abs(whole[:, :3]).max() <= dp.force_max_n and np.abs(whole[:, 3:]).max() <= dp.torque_max_nm
+
+
+def _straightness(pos: np.ndarray) -> float:
+    """Largest distance (m) of a path from the chord joining its ends."""
+    a, b = pos[0], pos[-1]
+    u = (b - a) / np.linalg.norm(b - a)
+    rel = pos - a
+    return float(np.linalg.norm(rel - np.outer(rel @ u, u), axis=1).max())
+
+
+def test_lhg_flies_straighter_than_bpg_against_a_line() -> None:
+    # A platform on a straight line at constant velocity: LHG's collision course is a straight line
+    # once the transient is over; BPG chases the moving point and curves.
+    base = [*QUIET, 'platform.path="line"', "platform.heading_deg=90", "platform.start_m=[60, -20, 2]",
+            "platform.speed_kmh=30"]
+    out = {}
+    for law in ("lhg", "bpg"):
+        res = sim.run(_cfg(*base, f'guidance.law="{law}"'))
+        assert res.status == "captured"
+        tr = res.traj
+        after = tr.t > 2.0  # the speed schedule reaches 15 m/s by 1.5 s; the transient is over
+        out[law] = _straightness(tr.pos[after])
+    # LHG's path after the transient deviates from its chord by centimetres, BPG's by metres
+    assert out["lhg"] < 0.5
+    assert out["bpg"] > 5 * out["lhg"]
+
+
+def test_static_platform_bpg_and_lhg_fly_the_same_path() -> None:
+    base = [*QUIET, 'platform.path="static"', "platform.start_m=[30, 20, 2]"]
+    a = sim.run(_cfg(*base, 'guidance.law="bpg"')).traj
+    b = sim.run(_cfg(*base, 'guidance.law="lhg"')).traj
+    n = min(len(a), len(b))
+    # identical commands on identical states: the two engagements agree to rounding
+    np.testing.assert_allclose(a.pos[:n], b.pos[:n], atol=1e-9)
+
+
+def test_pn_captures_a_line_target() -> None:
+    res = sim.run(_cfg(*QUIET, 'guidance.law="pn"', 'platform.path="line"', "platform.heading_deg=90",
+                       "platform.start_m=[60, -20, 2]"))
+    assert res.status == "captured"
+
+
+def test_timeout_and_divergence_status() -> None:
+    res = sim.run(_cfg(*QUIET, "sim.t_max_s=0.5"))
+    assert res.status == "timeout"
+    np.testing.assert_allclose(res.metrics["t_final_s"], 0.5, atol=1e-12)
+    # the paper's doubly differenced attitude feed-forward without limits is unstable: it must end as
+    # "diverged" (NaN state or a MuJoCo warning), not raise
+    res = sim.run(_cfg(*QUIET, 'control.feedforward="difference"', 'control.limits="off"', "sim.t_max_s=2"))
+    assert res.status == "diverged"
+
+
+def test_trajectory_csv_round_trip(tmp_path) -> None:
+    tr = sim.run(_cfg("sim.t_max_s=0.3")).traj
+    save_csv(tr, tmp_path / "t.csv")
+    back = load_csv(tmp_path / "t.csv")
+    np.testing.assert_array_equal(np.nan_to_num(back.table(), nan=-1.0), np.nan_to_num(tr.table(), nan=-1.0))
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "quadsim.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_cli_run_json_and_trajectory(tmp_path) -> None:
+    r = _cli("run", "--json", "--set", "sim.t_max_s=1", "--trajectory", str(tmp_path / "t.csv"))
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for key in ("status", "t_final_s", "miss_m", "min_miss_m", "max_speed_mps", "max_rate_radps",
+                "energy_j", "sim_steps", "wall_s"):
+        assert key in out
+    assert out["status"] == "timeout" and out["sim_steps"] == 1000
+    header = (tmp_path / "t.csv").read_text().splitlines()[0].split(",")
+    assert header[:17] == "t,x,y,z,vx,vy,vz,phi,theta,psi,xT,yT,zT,omega1,omega2,omega3,omega4".split(",")
+
+
+@pytest.mark.parametrize(("args", "word"), [
+    (["--set", "nosuch.key=1"], "nosuch.key"),
+    (["--set", "platform.speed_kmh=-5"], "platform.speed_kmh"),
+    (["--set", "guidance.law=nosuchlaw"], "guidance.law"),
+    (["--set", "sim.seed=1.5"], "sim.seed"),
+    (["--set", "platform.start_m=[1, 2]"], "platform.start_m"),
+    (["--preset", "nosuch"], "nosuch"),
+    (["--config", "/nonexistent.toml"], "/nonexistent.toml"),
+], ids=["unknown-key", "negative-speed", "bad-law", "float-seed", "short-vector", "preset", "config-file"])
+def test_cli_bad_input_exits_2_with_one_line(args: list[str], word: str) -> None:
+    r = _cli("run", *args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0] and "Traceback" not in r.stderr
+
+
+def test_cli_set_overrides_preset_overrides_config(tmp_path) -> None:
+    f = tmp_path / "c.toml"
+    f.write_text('[guidance]\nlaw = "bpg"\nlos = "swapped"\n[platform]\nspeed_kmh = 12\n')
+    cfg = config.resolve(str(f), "paper-literal", ["platform.speed_kmh=20"])
+    assert cfg.guidance.law == "bpg"  # from the file (the preset does not set it)
+    assert cfg.guidance.los == "literal"  # the preset overrides the file
+    assert cfg.platform.speed_kmh == 20.0  # --set overrides both
