@@ -70,10 +70,11 @@ def warnings_raised(d: mujoco.MjData) -> int:
 # The loop is compiled per process (cache=False): it embeds the address of mj_step, which changes
 # from one process to the next; the kernels it calls are cached.
 @njit(cache=False)
-def _loop(m_ptr, d_ptr, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf, nsub, kmax):
+def _loop(m_ptr, d_ptr, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf, nsub, kmax, ptab):
     steps = 0
     for _ in range(kmax):
-        if kernel.control_step(P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf) == 0:
+        if kernel.control_step_table(P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf,
+                                     ptab) == 0:
             break
         for _s in range(nsub):
             _mj_step(m_ptr, d_ptr)
@@ -82,11 +83,16 @@ def _loop(m_ptr, d_ptr, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_l
 
 
 def run_loop(m: mujoco.MjModel, d: mujoco.MjData, P: np.ndarray, S: np.ndarray, dist: np.ndarray,
-             I: np.ndarray, logbuf: np.ndarray | None, nsub: int, kmax: int) -> int:
-    """Run one engagement on (m, d) to its end; returns the number of physics steps taken."""
+             I: np.ndarray, logbuf: np.ndarray | None, nsub: int, kmax: int,
+             ptab: np.ndarray | None = None) -> int:
+    """Run one engagement on (m, d) to its end; returns the number of physics steps taken.
+
+    ptab: the tabulated platform path (1, K, 7) when P's path code is "table".
+    """
     do_log = logbuf is not None
     lb = logbuf if do_log else np.zeros((1, 1, kernel.NCOL))
+    tab = np.zeros((1, 1, 7)) if ptab is None else np.ascontiguousarray(ptab, dtype=float)
     return int(_loop(m._address, d._address, P, S, d.qpos.reshape(1, -1), d.qvel.reshape(1, -1),
                      d.ctrl.reshape(1, -1), d.mocap_pos.reshape(1, *d.mocap_pos.shape),
                      d.mocap_quat.reshape(1, *d.mocap_quat.shape),
-                     d.xfrc_applied.reshape(1, *d.xfrc_applied.shape), dist, I, do_log, lb, nsub, kmax))
+                     d.xfrc_applied.reshape(1, *d.xfrc_applied.shape), dist, I, do_log, lb, nsub, kmax, tab))

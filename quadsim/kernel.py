@@ -201,6 +201,9 @@ def _speed_cmd(P: np.ndarray, t: float, speed: float) -> float:
     return max(speed, vpe)
 
 
+_NO_TABLE = np.zeros((1, 1, 7))
+
+
 @njit(cache=True)
 def control_step(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, do_log, logbuf):
     """Advance every RUNNING run by one control decision at its time t = K dt.
@@ -208,7 +211,19 @@ def control_step(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, d
     Reads the engine state of each run, records metrics (and a log row when ``do_log``), ends runs
     that are captured, timed out or diverged, and otherwise writes ctrl, rotor hinge speeds, the
     platform's mocap pose and the disturbance for the next control period. Returns the number of
-    runs still RUNNING.
+    runs still RUNNING. Arrays: P (N, NP), S (N, NS), qpos (N, nq), qvel (N, nv), ctrl (N, nu),
+    mocap_pos (N, nmocap, 3), mocap_quat (N, nmocap, 4), xfrc (N, nbody, 6), dist (N, nch, 6) the
+    disturbance ring read at ``(K // hold) % nch``, I (NI,) model indices, logbuf (N, T, NCOL).
+    """
+    return control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, do_log, logbuf,
+                              _NO_TABLE)
+
+
+@njit(cache=True)
+def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, do_log, logbuf, ptab):
+    """:func:`control_step` with a tabulated platform path for runs whose path code is "table".
+
+    ptab (N or 1, K, 7): (x, y, z, vx, vy, vz, yaw) of point T at control step k (quadsim.scenario.tabulate).
     """
     n_run = 0
     nch = dist.shape[1]
@@ -230,7 +245,11 @@ def control_step(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, d
         qn = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         vx, vy, vz = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
         wp, wq, wr = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
-        xt, yt, zt, vtx, vty, vtz, yawt = scenario.platform_s(t, p[P_PL:])
+        if p[P_PL + scenario.PL_PATH] == 4.0:
+            row_t = ptab[0 if ptab.shape[0] == 1 else i, min(k, ptab.shape[1] - 1)]
+            xt, yt, zt, vtx, vty, vtz, yawt = row_t[0], row_t[1], row_t[2], row_t[3], row_t[4], row_t[5], row_t[6]
+        else:
+            xt, yt, zt, vtx, vty, vtz, yawt = scenario.platform_s(t, p[P_PL:])
         rx, ry, rz = xt - x, yt - y, zt - z
         miss = math.sqrt(rx * rx + ry * ry + rz * rz)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)

@@ -29,12 +29,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         "control.limits": "state",
         "control.tilt_max_deg": 90.0,
     },
+    # scripts/fit_table2.py: the greedy search from "coherent" ends here (score 0.232 against 0.322
+    # for coherent); the search from "paper-literal" never leaves score 1.0 (no run captured).
     "paper-best-fit": {
-        "quad.gyro": "paper",
-        "platform.pi": 3.14,
-        "guidance.speed_mode": "measured",
-        "control.gravity_ff": False,
-        "control.attitude_model": "paper",
         "control.limits": "state",
     },
 }

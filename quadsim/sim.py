@@ -86,14 +86,18 @@ def run(cfg: Config, log: bool = True,
     d.qvel[:] = qvel
     P = kernel.pack(cfg)[None]
     kmax = kernel.log_rows_needed(cfg)
+    ptab = None
     if platform_fn is not None:
-        raise NotImplementedError("platform_fn: use quadsim.sim.run_with_path")
+        from quadsim import scenario
+
+        ptab = scenario.tabulate(platform_fn, np.arange(kmax) * cfg.sim.control_dt_s)[None]
+        P[0, kernel.P_PL + scenario.PL_PATH] = scenario.PATH_CODES["table"]
     S = kernel.initial_state(1)
     I = kernel.model_indices(idx)
     dist = disturbance_table(cfg)
     logbuf = np.full((1, kmax, kernel.NCOL), np.nan) if log else None
     mujoco.mj_forward(m, d)
-    steps = engine.run_loop(m, d, P, S, dist, I, logbuf, cfg.sim.n_substeps, kmax)
+    steps = engine.run_loop(m, d, P, S, dist, I, logbuf, cfg.sim.n_substeps, kmax, ptab)
     if engine.warnings_raised(d) and S[0, kernel.S_STATUS] in (kernel.RUNNING, kernel.TIMEOUT):
         S[0, kernel.S_STATUS] = kernel.DIVERGED
     if S[0, kernel.S_STATUS] == kernel.RUNNING:  # pragma: no cover - kmax always reaches t_max

@@ -77,7 +77,10 @@ def test_line_circle_static() -> None:
 
 def test_tabulate_user_path() -> None:
     t = np.linspace(0, 1, 11)
-    rows = tabulate(lambda tt: (np.column_stack([tt, 2 * tt, 0 * tt]), np.column_stack([1 + 0 * tt, 2 + 0 * tt, 0 * tt])), t)
+    def path(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.column_stack([tt, 2 * tt, 0 * tt]), np.column_stack([1 + 0 * tt, 2 + 0 * tt, 0 * tt])
+
+    rows = tabulate(path, t)
     np.testing.assert_allclose(rows[:, 1], 2 * t)
     np.testing.assert_allclose(rows[:, 6], math.atan2(2, 1))
     with pytest.raises(ValueError, match="non-finite"):

@@ -151,3 +151,17 @@ def test_cli_set_overrides_preset_overrides_config(tmp_path) -> None:
     assert cfg.guidance.law == "bpg"  # from the file (the preset does not set it)
     assert cfg.guidance.los == "literal"  # the preset overrides the file
     assert cfg.platform.speed_kmh == 20.0  # --set overrides both
+
+
+def test_user_path_equals_the_builtin_one() -> None:
+    # A callable that returns the racetrack itself must give bit-for-bit the built-in engagement.
+    from quadsim.scenario import platform_state
+
+    cfg = _cfg("sim.t_max_s=3")
+    a = sim.run(cfg)
+    b = sim.run(cfg, platform_fn=lambda t: platform_state(t, cfg.platform)[:2])
+    np.testing.assert_array_equal(a.traj.pos, b.traj.pos)
+    # and a different path changes the run
+    c = sim.run(cfg, platform_fn=lambda t: (np.column_stack([60 + 0 * t, 0 * t, 2 + 0 * t]), np.zeros((len(t), 3))))
+    assert not np.array_equal(a.traj.pos, c.traj.pos)
+    np.testing.assert_allclose(c.traj.pos_T[:, 0], 60.0)
