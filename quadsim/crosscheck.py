@@ -34,7 +34,7 @@ HOVER_S = 0.1  # s, hover before the first doublet
 DOUBLET_T_S = 0.3  # s, T of each 1-2-1 torque sequence (4 T long)
 STAGGER_S = 0.3  # s, delay of pitch after roll and of yaw after pitch
 AMPLITUDE_DEG = 30.0  # deg, default roll and pitch amplitude; the max tilt is then 37.3 deg
-YAW_FRACTION = 1.0 / 20.0  # yaw amplitude / roll amplitude (yaw authority d/b is 50x smaller than L)
+YAW_FRACTION = 1.0 / 20.0  # yaw amplitude / roll amplitude (yaw: d/b = 0.02 m of lever, roll: L)
 Z0_M = 2.0  # m, start height (the hover keyframe)
 
 # Largest engine - exact-model difference accepted, per MuJoCo integrator, at dt = 1 ms over the
