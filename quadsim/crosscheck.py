@@ -211,6 +211,10 @@ def run_crosscheck(cfg: Config | None = None, perturb: dict[str, Any] | None = N
     p, sp = cfg.quad, cfg.sim
     p_model = qconfig.replace(cfg, **perturb).quad if perturb else p
     dt = sp.control_dt_s
+    k = round(DURATION_S / dt)
+    if abs(k * dt - DURATION_S) > 1e-9:
+        raise ConfigError(f"sim.control_dt_s = {dt!r}: the {DURATION_S} s crosscheck needs a step that "
+                          f"divides it")
     omega = doublet_schedule(p, amplitude_deg, dt, DURATION_S)
 
     engine, warnings = fly_engine(omega, p, sp)
@@ -231,7 +235,8 @@ def run_crosscheck(cfg: Config | None = None, perturb: dict[str, Any] | None = N
     report: dict[str, Any] = {
         "pass": ok,
         "duration_s": DURATION_S,
-        "dt_s": dt,
+        "dt_s": sp.dt_s,
+        "control_dt_s": dt,
         "integrator": sp.integrator,
         "schedule": (f"hover {HOVER_S} s, then roll, pitch and yaw 1-2-1 torque doublets "
                      f"(T = {DOUBLET_T_S} s, staggered {STAGGER_S} s) of amplitude {amplitude_deg} deg "
