@@ -110,7 +110,7 @@ def fly_engine(omega_rotor: np.ndarray, p: QuadParams, sp: SimParams, z0: float 
     """
     m, idx = build_model(p, sp)
     d = mujoco.MjData(m)
-    qpos, qvel = hover_state(p, z0)
+    qpos, qvel = hover_state(m, idx, p, z0)
     d.qpos[:] = qpos
     d.qvel[:] = qvel
     mujoco.mj_forward(m, d)

@@ -129,5 +129,9 @@ def quat_xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
 
 def quat_angle_between(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
     """Rotation angle (rad) taking orientation q1 to q2, (...,) for (..., 4) inputs."""
-    dot = np.abs(np.sum(np.asarray(q1) * np.asarray(q2), axis=-1))
-    return 2.0 * np.arccos(np.clip(dot, -1.0, 1.0))
+    # 2 atan2(|v|, |w|) of the relative quaternion resolves small angles, which 2 arccos|w| cannot
+    # (arccos near 1 loses everything below ~3e-8 rad).
+    q1, q2 = np.asarray(q1, dtype=float), np.asarray(q2, dtype=float)
+    w = np.sum(q1 * q2, axis=-1)
+    v = q1[..., :1] * q2[..., 1:] - q2[..., :1] * q1[..., 1:] - np.cross(q1[..., 1:], q2[..., 1:])
+    return 2.0 * np.arctan2(np.linalg.norm(v, axis=-1), np.abs(w))

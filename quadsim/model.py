@@ -8,7 +8,6 @@ joint (MJCF gives one coefficient per joint): it is written into ``MjModel.dof_d
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -158,13 +157,16 @@ def build_model(p: QuadParams | None = None, sp: SimParams | None = None) -> tup
     return m, idx
 
 
-def hover_state(p: QuadParams, z: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+def hover_state(m: mujoco.MjModel, idx: ModelIndex, p: QuadParams, z: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
     """qpos and qvel of hover at height z (m), rotors spinning at the hover speed."""
     omega_h = hover_rotor_speed(p)
-    qpos = np.array([0.0, 0.0, z, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    qvel = np.array([0.0] * 6 + [s * omega_h for s in p.spin_sign])
+    qpos = m.qpos0.copy()
+    qpos[idx.qpos_root : idx.qpos_root + 7] = [0.0, 0.0, z, 1.0, 0.0, 0.0, 0.0]
+    qvel = np.zeros(m.nv)
+    for j in range(4):
+        qvel[idx.qvel_rotor[j]] = p.spin_sign[j] * omega_h
     return qpos, qvel
 
 
 __all__ = ["ModelIndex", "build_model", "hover_state", "hub_inertia", "index_model", "models_dir",
-           "ROTOR_POS_UNIT", "YAW_SIGN", "math"]
+           "ROTOR_POS_UNIT", "YAW_SIGN"]
