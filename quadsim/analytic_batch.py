@@ -1,0 +1,343 @@
+"""Batched analytic backend: the exact Newton-Euler quadrotor vectorised over N, no MuJoCo.
+
+The same :func:`quadsim.kernel.control_step` that flies the engine flies this model: the state lives
+in arrays of the engine's layout (``qpos`` (N, 11) = [pos_w, quat wxyz, 4 rotor angles], ``qvel``
+(N, 10) = [vel_w, omega_b, 4 rotor hinge rates], ``ctrl`` (N, 4), ``mocap_pos`` (N, 1, 3),
+``mocap_quat`` (N, 1, 4), ``xfrc_applied`` (N, 2, 6) with the vehicle at body 1: the indices of the
+MuJoCo scene, tests/test_batch.py checks them), and one compiled kernel per control period advances
+the physics of a block of rows and then calls ``control_step`` on the block, on numba's threads.
+
+Dynamics (the MuJoCo model's, written out; models/README.md)::
+
+    m dv_w/dt     = R [0, 0, sum F_j] - K o v_w + f_w - m g e_z
+    J domega_b/dt = tau + R^T t_w - omega_b x (J omega_b + h e_z) - c o omega_b
+    dq/dt         = 1/2 q (x) [0, omega_b]
+
+with F_j = ``ctrl_j`` (per-rotor thrust b Omega_j^2, signed; clamped to [0, b Omega_max^2] for
+"physical" actuators, as MuJoCo's ctrlrange), tau = (L (F2 - F4), L (F1 - F3), (d/b)(-F1 + F2 - F3 +
+F4)) from rotor positions 1 (-L, 0, 0), 2 (0, L, 0), 3 (L, 0, 0), 4 (0, -L, 0) and the actuator gears'
+yaw +-d/b with signs (-, +, -, +) (Eqs. 13-16); (f_w, t_w) = ``xfrc_applied`` of the vehicle (world
+force and torque, constant over the period); K = (K_x, K_y, K_z) and c = ``quad.rot_damping`` (the
+free joint's dof damping); J = diag(J_x, J_y, J_z); and h = J_v sum_j s_j Omega_j the rotors' angular
+momentum along body z, with Omega_j the kernel's signed rotor speeds (``S_OM1..4``) and s the spin
+signs. The rotors spin freely on their hinges (no axial torque), so each rotor's absolute spin
+s_j Omega_j holds over the period and the hinge rate is s_j Omega_j - r (the kernel writes it).
+
+Integration replicates MuJoCo 4's RK4 at ``sim.dt_s``: the classical four-stage scheme on (pos,
+quaternion components, velocities), the stage quaternions q0 + c h dq/dt left unnormalised (the
+accelerations use their normalised rotation, as MuJoCo's kinematics do) and the quaternion normalised
+after the step. (Checked against ``mj_step``: one step from a tumbling, disturbed state agrees to
+2e-16; the group-exponential update of ``mj_integratePos`` differs from it by 4e-10.) The model is
+then the engine's to round-off; what is left are floating point differences (MuJoCo's
+composite-rigid-body solve vs these closed forms), which the closed loop amplifies where a run's
+ending is decided on a threshold (docs/sweeps.md measures it). MuJoCo's warnings (a NaN or |x| > 1e10 in qpos, qvel or
+qacc) are counted the same way and turn a timeout into ``diverged``, as on the engine.
+
+Only ``sim.integrator = "rk4"`` (the default) is modelled; a run with another integrator, or with an
+inertia the MJCF could not represent (:func:`quadsim.model.hub_inertia`), is an error record, so the
+two backends accept the same configs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+
+from quadsim import kernel
+from quadsim.batch import CHUNK, Driver, OnResult, error_record  # noqa: F401 - error_record re-exported
+from quadsim.config import Config
+from quadsim.kernel import (
+    P_B,
+    P_CPHI,
+    P_CPSI,
+    P_CTH,
+    P_DRAG,
+    P_G,
+    P_JV,
+    P_JX,
+    P_JY,
+    P_JZ,
+    P_KX,
+    P_KY,
+    P_KZ,
+    P_L,
+    P_M,
+    P_OMAX2,
+    P_PHYS,
+    P_SP1,
+    RUNNING,
+    S_K,
+    S_OM1,
+    S_STATUS,
+    TIMEOUT,
+)
+
+# Engine layout of the arrays (the MuJoCo scene's indices; tests/test_batch.py compares them).
+NQ, NV, NU, NBODY, NMOCAP = 11, 10, 4, 2, 1
+BODY = 1
+QPOS0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+MAXVAL = 1e10  # MuJoCo's mjMAXVAL: a state or acceleration beyond it is a warning
+MINVAL = 1e-15  # MuJoCo's mjMINVAL: a quaternion shorter than this normalises to the identity
+
+
+def model_indices() -> np.ndarray:
+    """The kernel's I vector for these arrays."""
+    a = np.zeros(kernel.NI, dtype=np.int64)
+    a[kernel.I_QPOS] = 0
+    a[kernel.I_QVEL] = 0
+    a[kernel.I_QVR1 : kernel.I_QVR1 + 4] = (6, 7, 8, 9)
+    a[kernel.I_QPR1 : kernel.I_QPR1 + 4] = (7, 8, 9, 10)
+    a[kernel.I_MOCAP] = 0
+    a[kernel.I_BODY] = BODY
+    return a
+
+
+# ---- the model ----------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _bad(x: float) -> bool:
+    return not (abs(x) <= MAXVAL)  # NaN compares false
+
+
+@njit(cache=True, inline="always")
+def _normalised(qw, qx, qy, qz):
+    """q / |q|, or the identity where |q| < 1e-15 (MuJoCo's mju_normalize4; a diverging run's
+    quaternion can overflow to zero norm, and a division by zero would raise in compiled code)."""
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    if not n >= MINVAL:
+        return 1.0, 0.0, 0.0, 0.0
+    return qw / n, qx / n, qy / n, qz / n
+
+
+@njit(cache=True, inline="always")
+def _accel(p, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, h):
+    """(dv_w, domega_b) of the module docstring at one stage; the quaternion is normalised first
+    (as MuJoCo's kinematics do)."""
+    qw, qx, qy, qz = _normalised(qw, qx, qy, qz)
+    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r01 = 2.0 * (qx * qy - qw * qz)
+    r02 = 2.0 * (qx * qz + qw * qy)
+    r10 = 2.0 * (qx * qy + qw * qz)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r12 = 2.0 * (qy * qz - qw * qx)
+    r20 = 2.0 * (qx * qz - qw * qy)
+    r21 = 2.0 * (qy * qz + qw * qx)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    m = p[P_M]
+    ax = (thrust * r02 - p[P_KX] * vx + fx) / m
+    ay = (thrust * r12 - p[P_KY] * vy + fy) / m
+    az = (thrust * r22 - p[P_KZ] * vz + fz) / m - p[P_G]
+    bx = r00 * twx + r10 * twy + r20 * twz  # R^T t_w: the applied torque in the body frame
+    by = r01 * twx + r11 * twy + r21 * twz
+    bz = r02 * twx + r12 * twy + r22 * twz
+    jx, jy, jz = p[P_JX], p[P_JY], p[P_JZ]
+    lx, ly, lz = jx * wx, jy * wy, jz * wz + h  # angular momentum, the rotors' spin included
+    dwx = (tx + bx - (wy * lz - wz * ly) - p[P_CPHI] * wx) / jx
+    dwy = (ty + by - (wz * lx - wx * lz) - p[P_CTH] * wy) / jy
+    dwz = (tz + bz - (wx * ly - wy * lx) - p[P_CPSI] * wz) / jz
+    return ax, ay, az, dwx, dwy, dwz
+
+
+@njit(cache=True, inline="always")
+def _qdot(qw, qx, qy, qz, wx, wy, wz):
+    """dq/dt = 1/2 q (x) [0, omega_b] of a (not necessarily unit) quaternion."""
+    return (-0.5 * (qx * wx + qy * wy + qz * wz),
+            0.5 * (qw * wx + qy * wz - qz * wy),
+            0.5 * (qw * wy + qz * wx - qx * wz),
+            0.5 * (qw * wz + qx * wy - qy * wx))
+
+
+@njit(cache=True)
+def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
+    """One classical RK4 step of h seconds of one row, in place (module docstring); returns 1 for a
+    MuJoCo-style warning (a bad state or acceleration), else 0."""
+    qa, va = I[kernel.I_QPOS], I[kernel.I_QVEL]
+    b, L = p[P_B], p[P_L]
+    c1, c2, c3, c4 = ctrl[0], ctrl[1], ctrl[2], ctrl[3]
+    if p[P_PHYS] == 1.0:  # MuJoCo clamps ctrl to the actuator's ctrlrange
+        hi = b * p[P_OMAX2]
+        c1, c2, c3, c4 = min(max(c1, 0.0), hi), min(max(c2, 0.0), hi), min(max(c3, 0.0), hi), min(max(c4, 0.0), hi)
+    thrust = c1 + c2 + c3 + c4
+    tx = L * (c2 - c4)
+    ty = L * (c1 - c3)
+    tz = p[P_DRAG] / b * (-c1 + c2 - c3 + c4)
+    hz = p[P_JV] * (p[P_SP1] * om[0] + p[P_SP1 + 1] * om[1] + p[P_SP1 + 2] * om[2] + p[P_SP1 + 3] * om[3])
+    fx, fy, fz, twx, twy, twz = xf[0], xf[1], xf[2], xf[3], xf[4], xf[5]
+
+    x0, y0, z0 = qpos[qa], qpos[qa + 1], qpos[qa + 2]
+    qw0, qx0, qy0, qz0 = qpos[qa + 3], qpos[qa + 4], qpos[qa + 5], qpos[qa + 6]
+    vx0, vy0, vz0 = qvel[va], qvel[va + 1], qvel[va + 2]
+    wx0, wy0, wz0 = qvel[va + 3], qvel[va + 4], qvel[va + 5]
+    warn = 0
+    for j in range(7):
+        if _bad(qpos[qa + j]):
+            warn = 1
+    for j in range(6):
+        if _bad(qvel[va + j]):
+            warn = 1
+
+    # stage 1 at the state
+    e1w, e1x, e1y, e1z = _qdot(qw0, qx0, qy0, qz0, wx0, wy0, wz0)
+    a1x, a1y, a1z, d1x, d1y, d1z = _accel(p, qw0, qx0, qy0, qz0, vx0, vy0, vz0, wx0, wy0, wz0, thrust, tx, ty,
+                                          tz, fx, fy, fz, twx, twy, twz, hz)
+    if _bad(a1x) or _bad(a1y) or _bad(a1z) or _bad(d1x) or _bad(d1y) or _bad(d1z):
+        warn = 1
+    # stage 2 at X0 + (h/2) K1
+    g = 0.5 * h
+    qw, qx, qy, qz = qw0 + g * e1w, qx0 + g * e1x, qy0 + g * e1y, qz0 + g * e1z
+    vx2, vy2, vz2 = vx0 + g * a1x, vy0 + g * a1y, vz0 + g * a1z
+    wx2, wy2, wz2 = wx0 + g * d1x, wy0 + g * d1y, wz0 + g * d1z
+    e2w, e2x, e2y, e2z = _qdot(qw, qx, qy, qz, wx2, wy2, wz2)
+    a2x, a2y, a2z, d2x, d2y, d2z = _accel(p, qw, qx, qy, qz, vx2, vy2, vz2, wx2, wy2, wz2, thrust, tx, ty, tz,
+                                          fx, fy, fz, twx, twy, twz, hz)
+    # stage 3 at X0 + (h/2) K2
+    qw, qx, qy, qz = qw0 + g * e2w, qx0 + g * e2x, qy0 + g * e2y, qz0 + g * e2z
+    vx3, vy3, vz3 = vx0 + g * a2x, vy0 + g * a2y, vz0 + g * a2z
+    wx3, wy3, wz3 = wx0 + g * d2x, wy0 + g * d2y, wz0 + g * d2z
+    e3w, e3x, e3y, e3z = _qdot(qw, qx, qy, qz, wx3, wy3, wz3)
+    a3x, a3y, a3z, d3x, d3y, d3z = _accel(p, qw, qx, qy, qz, vx3, vy3, vz3, wx3, wy3, wz3, thrust, tx, ty, tz,
+                                          fx, fy, fz, twx, twy, twz, hz)
+    # stage 4 at X0 + h K3
+    qw, qx, qy, qz = qw0 + h * e3w, qx0 + h * e3x, qy0 + h * e3y, qz0 + h * e3z
+    vx4, vy4, vz4 = vx0 + h * a3x, vy0 + h * a3y, vz0 + h * a3z
+    wx4, wy4, wz4 = wx0 + h * d3x, wy0 + h * d3y, wz0 + h * d3z
+    e4w, e4x, e4y, e4z = _qdot(qw, qx, qy, qz, wx4, wy4, wz4)
+    a4x, a4y, a4z, d4x, d4y, d4z = _accel(p, qw, qx, qy, qz, vx4, vy4, vz4, wx4, wy4, wz4, thrust, tx, ty, tz,
+                                          fx, fy, fz, twx, twy, twz, hz)
+
+    s = h / 6.0
+    qpos[qa] = x0 + s * (vx0 + 2.0 * vx2 + 2.0 * vx3 + vx4)
+    qpos[qa + 1] = y0 + s * (vy0 + 2.0 * vy2 + 2.0 * vy3 + vy4)
+    qpos[qa + 2] = z0 + s * (vz0 + 2.0 * vz2 + 2.0 * vz3 + vz4)
+    nw = qw0 + s * (e1w + 2.0 * e2w + 2.0 * e3w + e4w)
+    nx = qx0 + s * (e1x + 2.0 * e2x + 2.0 * e3x + e4x)
+    ny = qy0 + s * (e1y + 2.0 * e2y + 2.0 * e3y + e4y)
+    nz = qz0 + s * (e1z + 2.0 * e2z + 2.0 * e3z + e4z)
+    # normalised after the step, as MuJoCo does
+    qpos[qa + 3], qpos[qa + 4], qpos[qa + 5], qpos[qa + 6] = _normalised(nw, nx, ny, nz)
+    qvel[va] = vx0 + s * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
+    qvel[va + 1] = vy0 + s * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
+    qvel[va + 2] = vz0 + s * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
+    qvel[va + 3] = wx0 + s * (d1x + 2.0 * d2x + 2.0 * d3x + d4x)
+    qvel[va + 4] = wy0 + s * (d1y + 2.0 * d2y + 2.0 * d3y + d4y)
+    qvel[va + 5] = wz0 + s * (d1z + 2.0 * d2z + 2.0 * d3z + d4z)
+    # rotor hinges: no axial torque, so the hinge acceleration is -domega_z and each stage's hinge rate
+    # is its start value minus that stage's change of r
+    dr = s * ((wz2 - wz0) * 2.0 + (wz3 - wz0) * 2.0 + (wz4 - wz0))
+    ddr = s * (d1z + 2.0 * d2z + 2.0 * d3z + d4z)
+    for j in range(4):
+        vr = I[kernel.I_QVR1 + j]
+        v0 = qvel[vr]
+        qpos[I[kernel.I_QPR1 + j]] += h * v0 - dr
+        qvel[vr] = v0 - ddr
+    return warn
+
+
+@njit(cache=True, inline="always")
+def _advance_block(lo, hi, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
+    bq = I[kernel.I_BODY]
+    for i in range(lo, hi):
+        if S[i, S_STATUS] != RUNNING:
+            continue
+        for _ in range(NSUB[i]):
+            WARN[i] += rk4_step_row(P[i], S[i, S_OM1 : S_OM1 + 4], qpos[i], qvel[i], ctrl[i], xfrc[i, bq], I, H[i])
+        if S[i, S_K] >= KMAX[i]:  # sim.run's loop has made its last decision: a timeout
+            S[i, S_STATUS] = TIMEOUT
+    return kernel.control_step(P[lo:hi], S[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
+                               mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, False, logbuf)
+
+
+@njit(cache=True, parallel=True)
+def advance_parallel(nblk, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
+    """One control period of every RUNNING row: physics, then control_step, in nblk blocks on threads."""
+    n = P.shape[0]
+    counts = np.zeros(nblk, dtype=np.int64)
+    for b in prange(nblk):
+        counts[b] = _advance_block(b * n // nblk, (b + 1) * n // nblk, P, S, qpos, qvel, ctrl, mpos, mquat,
+                                   xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN)
+    return counts.sum()
+
+
+@njit(cache=True)
+def advance_serial(P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
+    """advance_parallel on one thread."""
+    return _advance_block(0, P.shape[0], P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB,
+                          KMAX, WARN)
+
+
+# ---- backend ------------------------------------------------------------------------------------
+class AnalyticPhysics:
+    """The analytic model's state arrays for nslots rows (engine layout, module docstring)."""
+
+    def __init__(self, nslots: int) -> None:
+        self.qpos = np.zeros((nslots, NQ))
+        self.qvel = np.zeros((nslots, NV))
+        self.ctrl = np.zeros((nslots, NU))
+        self.mocap_pos = np.zeros((nslots, NMOCAP, 3))
+        self.mocap_quat = np.zeros((nslots, NMOCAP, 4))
+        self.xfrc = np.zeros((nslots, NBODY, 6))
+        self.h = np.zeros(nslots)
+        self.warn = np.zeros(nslots, dtype=np.int64)
+        self.I = model_indices()
+        self.errors: dict[int, str] = {}
+
+    def reset(self, slots: np.ndarray) -> None:
+        self.qpos[slots] = QPOS0
+        self.qvel[slots] = 0.0
+        self.ctrl[slots] = 0.0
+        self.mocap_pos[slots] = 0.0
+        self.mocap_quat[slots] = (1.0, 0.0, 0.0, 0.0)
+        self.xfrc[slots] = 0.0
+        self.warn[slots] = 0
+
+    def warned(self, slot: int) -> bool:
+        return bool(self.warn[slot] > 0)
+
+
+class AnalyticDriver(Driver):
+    """The slot loop of :class:`quadsim.batch.Driver` with the physics fused into one kernel call."""
+
+    def __init__(self, nslots: int, chunk: int = CHUNK, nthread: int = 0) -> None:
+        super().__init__(AnalyticPhysics(nslots), nslots, chunk, nthread)
+        if nthread > 1:
+            import numba
+
+            numba.set_num_threads(min(nthread, numba.config.NUMBA_NUM_THREADS))
+
+    def _prepare(self, slot: int, cfg: Config) -> None:
+        from quadsim.model import hub_inertia
+
+        if cfg.sim.integrator != "rk4":
+            raise ValueError(f"sim.integrator = {cfg.sim.integrator!r}: the analytic backend models rk4 only")
+        hub_inertia(cfg.quad)  # the engine's MJCF cannot represent this vehicle: the same error here
+        super()._prepare(slot, cfg)
+        self.phys.h[slot] = cfg.sim.dt_s
+
+    def advance(self) -> int:
+        ph = self.phys
+        args = (self.P, self.S, ph.qpos, ph.qvel, ph.ctrl, ph.mocap_pos, ph.mocap_quat, ph.xfrc, self.ring.buf,
+                ph.I, self.logbuf, ph.h, self.nsub, self.kmax, ph.warn)
+        if self.nblk == 1:
+            return int(advance_serial(*args))
+        return int(advance_parallel(self.nblk, *args))
+
+
+def run_analytic(cfgs: Sequence[Config], batch: int = 16384, *, nthread: int = 0, chunk: int = CHUNK,
+                 on_result: OnResult | None = None) -> list[dict[str, Any]]:
+    """Run configs on the analytic model, all in one batch of up to ``batch`` rows (P rows carry every
+    vehicle parameter, so runs with different ``quad.*`` or ``sim.*`` share it); records in input order."""
+    out: list[dict[str, Any] | None] = [None] * len(cfgs)
+
+    def done(i: int, rec: dict[str, Any]) -> None:
+        out[i] = rec
+        if on_result is not None:
+            on_result(i, rec)
+
+    if not cfgs:
+        return []
+    nslots = max(1, min(int(batch), len(cfgs)))
+    AnalyticDriver(nslots, chunk, nthread).run(iter(enumerate(cfgs)), done)
+    return out  # type: ignore[return-value]
