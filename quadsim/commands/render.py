@@ -1,0 +1,98 @@
+"""``quadsim render``: a video of one engagement (MP4 or GIF), rendered offscreen through EGL."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+# isort: off
+from quadsim import _gl  # noqa: F401 - sets MUJOCO_GL=egl (unless set) before anything imports mujoco
+# isort: on
+
+CAMERAS = ("chase", "side", "top", "platform")  # quadsim.render.CAMERAS (not imported: keeps --help fast)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from quadsim.cli import add_config_args
+
+    p = sub.add_parser(
+        "render", help="render an engagement to MP4 or GIF (offscreen, EGL)",
+        description="Run the engagement (or replay a trajectory CSV) and write a video in simulated time: "
+                    "the quadrotor and the platform, the platform's path, both trails, the line of sight, "
+                    "LHG's predicted intercept point, the capture moment, and a HUD.")
+    add_config_args(p)
+    p.add_argument("-o", "--output", required=True, metavar="OUT.mp4|OUT.gif",
+                   help="MP4 (H.264, yuv420p: plays in browsers) or GIF (for READMEs)")
+    p.add_argument("--width", type=int, metavar="PX", help="frame width (default 640 for MP4, 480 for GIF)")
+    p.add_argument("--height", type=int, metavar="PX", help="frame height (default 480 for MP4, 360 for GIF)")
+    p.add_argument("--fps", type=float, help="video frames per second (default 30 for MP4, 15 for GIF)")
+    p.add_argument("--camera", choices=CAMERAS, default="chase",
+                   help="chase and platform follow both vehicles; side and top are fixed (default chase)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="simulated seconds per video second; 0.25 is 4x slow motion (default 1)")
+    p.add_argument("--hold", type=float, default=1.0, metavar="S",
+                   help="video seconds to hold the final frame, the capture moment (default 1)")
+    p.add_argument("--msaa", type=int, default=0, choices=(0, 2, 4, 8),
+                   help="antialiasing samples; each costs about 2x render time on llvmpipe (default 0)")
+    p.add_argument("--from", dest="from_csv", metavar="PATH.csv",
+                   help="replay a trajectory CSV (quadsim run --trajectory) instead of running")
+    p.set_defaults(func=_render)
+
+
+def _check(args: argparse.Namespace) -> str:
+    from pathlib import Path
+
+    from quadsim.cli import UserError
+
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in (".mp4", ".gif"):
+        raise UserError(f"-o {args.output!r}: the output must end in .mp4 or .gif")
+    for name in ("width", "height"):
+        v = getattr(args, name)
+        if v is not None and not 16 <= v <= 8192:
+            raise UserError(f"--{name} {v}: must be between 16 and 8192 px")
+        if v is not None and suffix == ".mp4" and v % 2:
+            raise UserError(f"--{name} {v}: must be even for MP4 (H.264 in yuv420p), e.g. {v - 1}")
+    for name, v in (("fps", args.fps), ("speed", args.speed)):
+        if v is not None and not (0 < v < 1e6):
+            raise UserError(f"--{name} {v:g}: must be > 0")
+    if not 0 <= args.hold <= 60:
+        raise UserError(f"--hold {args.hold:g}: must be between 0 and 60 s")
+    return suffix
+
+
+def _render(args: argparse.Namespace) -> int:
+    from quadsim import config
+    from quadsim.cli import UserError
+
+    _check(args)
+    cfg = config.resolve(args.config, args.preset, args.sets)
+    traj = None
+    if args.from_csv:
+        from quadsim.log import load_csv
+
+        try:
+            traj = load_csv(args.from_csv)
+        except FileNotFoundError:
+            raise UserError(f"--from {args.from_csv!r}: no such file") from None
+        except ValueError as e:
+            raise UserError(f"--from {args.from_csv!r}: {e}") from None
+        if len(traj) == 0:
+            raise UserError(f"--from {args.from_csv!r}: the trajectory has no rows")
+    try:
+        from quadsim import render
+    except Exception as e:  # noqa: BLE001 - mujoco's import fails on a bad MUJOCO_GL: one line
+        raise UserError(f"cannot load the renderer ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
+                        f"check MUJOCO_GL (unset it for EGL) and run: python -m quadsim.egl_check") from None
+    try:
+        stats = render.render_run(cfg, args.output, traj=traj, camera=args.camera, width=args.width,
+                                  height=args.height, fps=args.fps, speed=args.speed, hold_s=args.hold,
+                                  msaa=args.msaa)
+    except render.RenderUnavailable as e:
+        raise UserError(str(e)) from None
+    for note in stats["notes"]:
+        sys.stderr.write(f"quadsim render: note: {note}\n")
+    sys.stdout.write(f"wrote {stats['path']}: {stats['frames']} frames, {stats['width']}x{stats['height']} at "
+                     f"{stats['fps']:g} fps ({stats['video_s']:.1f} s of video) in {stats['wall_s']:.1f} s "
+                     f"({stats['fps_wall']:.0f} frames/s)\n")
+    return 0
