@@ -1,0 +1,190 @@
+"""The sweep results store: one SQLite file (WAL mode) of finished runs, keyed by a stable run id.
+
+A run's id is the first 16 hex digits of the SHA-256 of its fully resolved config as canonical JSON
+(:func:`run_id`: ``config.to_flat``, keys sorted, no whitespace), so the same config always has the
+same id and a rerun of a sweep finds what is already done. Each row keeps that config (JSON), the
+grid point and seed it came from, the backend, the quadsim and MuJoCo versions, the status, the error
+text of a run that raised, and every metric of :func:`quadsim.sim.metrics_from_state`.
+
+Only the process that runs a sweep writes the file; workers return their results to it. Results are
+written one transaction per finished chunk (:meth:`Store.write`), so a crash or ``kill -9`` loses at
+most the chunks in flight, and a run that is somehow written twice is kept once (``ON CONFLICT DO
+NOTHING``); any other bad row fails its whole chunk.
+
+A store holds runs of one backend (recorded in its ``meta`` table): the engine and the analytic
+model give close but not identical numbers, and a run id names a config, not a backend.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sqlite3
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from quadsim.config import ConfigError
+
+METRICS = ("t_final_s", "miss_m", "min_miss_m", "max_speed_mps", "max_rate_radps", "omega_min_radps",
+           "omega_max_radps", "energy_j", "control_steps", "sim_steps", "wall_s")
+_INT_METRICS = ("control_steps", "sim_steps")
+
+_SCHEMA = f"""
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    run_id TEXT PRIMARY KEY,
+    spec_index INTEGER NOT NULL,
+    config_json TEXT NOT NULL,
+    grid_json TEXT NOT NULL,
+    seed INTEGER NOT NULL,
+    backend TEXT NOT NULL,
+    status TEXT NOT NULL,
+    error TEXT,
+    {", ".join(f"{m} {'INTEGER' if m in _INT_METRICS else 'REAL'}" for m in METRICS)},
+    quadsim_version TEXT NOT NULL,
+    mujoco_version TEXT NOT NULL,
+    finished_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+"""
+
+
+def canonical_json(flat: dict[str, Any]) -> str:
+    """The canonical JSON of a flat config: keys sorted, no whitespace, floats as repr."""
+    return json.dumps(flat, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def run_id(flat: dict[str, Any]) -> str:
+    """Stable id of a fully resolved flat config (``config.to_flat``): sha256 of its canonical JSON,
+    first 16 hex digits."""
+    return hashlib.sha256(canonical_json(flat).encode()).hexdigest()[:16]
+
+
+def versions() -> tuple[str, str]:
+    """(quadsim version, MuJoCo version) recorded with every run."""
+    import mujoco
+
+    import quadsim
+
+    return quadsim.__version__, mujoco.__version__
+
+
+class Store:
+    """A results file, opened (and created) for the sweep's one writer, or read-only.
+
+    Parameters
+    ----------
+    path : the SQLite file.
+    readonly : open an existing file without creating or changing it.
+    """
+
+    def __init__(self, path: str | Path, readonly: bool = False) -> None:
+        self.path = Path(path)
+        if readonly and not self.path.exists():
+            raise ConfigError(f"store {str(self.path)!r}: no such file")
+        try:
+            if readonly:
+                self.conn = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True)
+            else:
+                self.conn = sqlite3.connect(self.path)
+                self.conn.execute("PRAGMA journal_mode=WAL")
+                self.conn.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL survives a process crash
+                self.conn.executescript(_SCHEMA)
+            self.conn.execute("SELECT count(*) FROM runs").fetchone()
+        except sqlite3.DatabaseError as e:
+            raise ConfigError(f"store {str(self.path)!r}: not a quadsim results store ({e})") from None
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---- meta
+    def meta(self, key: str) -> Any:
+        row = self.conn.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    def claim_backend(self, backend: str) -> None:
+        """Record the store's backend, or ConfigError if it already holds another backend's runs."""
+        have = self.meta("backend")
+        if have is None:
+            with self.conn:
+                self.conn.execute("INSERT OR REPLACE INTO meta VALUES ('backend', ?)", (json.dumps(backend),))
+        elif have != backend:
+            raise ConfigError(f"--backend {backend}: store {str(self.path)!r} holds {have} runs; "
+                              f"use another --store")
+
+    def add_grid_keys(self, keys: Sequence[str]) -> None:
+        """Remember the grid keys (export's columns), in first-seen order."""
+        have = list(self.meta("grid_keys") or [])
+        new = have + [k for k in keys if k not in have]
+        if new != have or self.meta("grid_keys") is None:
+            with self.conn:
+                self.conn.execute("INSERT OR REPLACE INTO meta VALUES ('grid_keys', ?)", (json.dumps(new),))
+
+    def grid_keys(self) -> list[str]:
+        return list(self.meta("grid_keys") or [])
+
+    # ---- runs
+    def done_ids(self) -> set[str]:
+        return {r[0] for r in self.conn.execute("SELECT run_id FROM runs")}
+
+    def count(self) -> int:
+        return int(self.conn.execute("SELECT count(*) FROM runs").fetchone()[0])
+
+    def write(self, rows: Iterable[tuple[Any, dict[str, Any]]], backend: str) -> int:
+        """Store finished runs in one transaction; rows are (run, record) with ``run`` a
+        :class:`quadsim.sweep.Run` and ``record`` its metrics dict. Returns the rows written."""
+        qv, mv = versions()
+        cols = ["run_id", "spec_index", "config_json", "grid_json", "seed", "backend", "status", "error",
+                *METRICS, "quadsim_version", "mujoco_version"]
+        values = []
+        for run, rec in rows:
+            values.append((run.run_id, run.index, canonical_json(run.flat), canonical_json(run.grid), run.seed,
+                           backend, rec["status"], rec.get("error"), *[rec.get(m) for m in METRICS], qv, mv))
+        if not values:
+            return 0
+        with self.conn:
+            cur = self.conn.executemany(f"INSERT INTO runs ({', '.join(cols)}) VALUES "
+                                        f"({', '.join('?' * len(cols))}) ON CONFLICT (run_id) DO NOTHING", values)
+        return cur.rowcount
+
+    def rows(self, ids: Iterable[str] | None = None) -> list[dict[str, Any]]:
+        """Stored runs as dicts (config and grid decoded), in spec order then run id."""
+        self.conn.row_factory = sqlite3.Row
+        try:
+            cur = self.conn.execute("SELECT * FROM runs ORDER BY spec_index, run_id")
+            out = []
+            want = None if ids is None else set(ids)
+            for r in cur:
+                if want is not None and r["run_id"] not in want:
+                    continue
+                d = dict(r)
+                d["config"] = json.loads(d.pop("config_json"))
+                d["grid"] = json.loads(d.pop("grid_json"))
+                out.append(d)
+            return out
+        finally:
+            self.conn.row_factory = None
+
+
+def load_run_config(store_path: str | Path, run: str) -> dict[str, Any]:
+    """The dotted overrides that rebuild a stored run's config exactly (``quadsim run --from-store``).
+
+    ``run`` is a run id or an unambiguous prefix of one; ConfigError when the file or the run is not
+    there.
+    """
+    with Store(store_path, readonly=True) as st:
+        rows = st.conn.execute("SELECT run_id, config_json FROM runs WHERE substr(run_id, 1, length(?1)) = ?1",
+                               (str(run),)).fetchall() if run else []
+        n = st.count()
+    if not rows:
+        raise ConfigError(f"run id {run!r}: not in store {str(store_path)!r} ({n} runs stored)")
+    if len(rows) > 1:
+        raise ConfigError(f"run id {run!r}: ambiguous in store {str(store_path)!r} "
+                          f"({', '.join(r[0] for r in rows[:4])}, ...)")
+    return dict(json.loads(rows[0][1]))
