@@ -1,0 +1,66 @@
+"""``quadsim sweep``: run a sweep spec into a results store (resumable), summarise and plot it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="run a grid of engagements into a results store",
+                       description="Run every engagement of SPEC.toml ([base], [grid], seeds = K) that "
+                       "RUNS.sqlite does not hold yet; rerun the same command to resume after a crash.")
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep spec")
+    p.add_argument("--store", required=True, metavar="RUNS.sqlite", help="results file (created if missing)")
+    p.add_argument("--backend", default="engine", choices=("engine", "analytic"),
+                   help="engine: MuJoCo (default); analytic: the exact Newton-Euler model")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes (a process pool, or the Dask LocalCluster's workers; default 2 there)")
+    p.add_argument("--batch", type=int, default=None, metavar="N",
+                   help="runs stepped together (default 1024 engine, 16384 analytic)")
+    p.add_argument("--scheduler", metavar="local|ADDRESS",
+                   help="run chunks on Dask: 'local' starts a LocalCluster, an address joins a cluster")
+    p.add_argument("--chunk", type=int, metavar="N", help="runs per store transaction and per task (default 256)")
+    p.add_argument("--dry-run", action="store_true", help="print how many runs the spec makes and how many "
+                   "are stored; run nothing")
+    p.add_argument("--summary", action="store_true", help="print per-grid-point statistics after the sweep")
+    p.add_argument("--plot", metavar="PATH.png", help="draw t_F against the grid axis --axis")
+    p.add_argument("--axis", metavar="KEY", help="the grid key on the plot's x axis")
+    p.set_defaults(func=_sweep)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from quadsim import sweep
+    from quadsim.cli import UserError
+
+    for name in ("workers", "batch", "chunk"):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise UserError(f"--{name} {v}: must be a positive integer")
+    spec = sweep.load_spec(args.spec)
+    runs = sweep.expand(spec)
+    keys = list(spec.grid)
+    if args.plot and not args.axis:
+        if len(keys) != 1:
+            raise UserError(f"--plot needs --axis KEY, one of the grid keys ({', '.join(keys) or 'none'})")
+        args.axis = keys[0]
+    if args.axis and args.axis not in keys:
+        raise UserError(f"--axis {args.axis}: must be one of the spec's grid keys ({', '.join(keys) or 'none'})")
+    points = len(runs) // max(1, spec.seeds or 1)
+    if args.dry_run:
+        todo, stored = sweep.pending_runs(runs, args.store)
+        seeds = f" ({points} grid points x {spec.seeds} seeds)" if spec.seeds else ""
+        sys.stdout.write(f"{args.spec}: {len(runs)} runs{seeds}; {stored} already stored in {args.store}, "
+                         f"{len(todo)} to run\n")
+        return 0
+    batch = args.batch or (16384 if args.backend == "analytic" else 1024)
+    rep = sweep.run_sweep(runs, args.store, backend=args.backend, grid_keys=keys, workers=args.workers,
+                          batch=batch, scheduler=args.scheduler, chunk=args.chunk)
+    rate = rep.ran / rep.wall_s if rep.wall_s > 0 else 0.0
+    sys.stderr.write(f"quadsim sweep: {rep.total} runs, {rep.stored_before} already stored, {rep.ran} run "
+                     f"({rep.errors} errors) in {rep.wall_s:.1f} s ({rate:.1f} runs/s) -> {args.store}\n")
+    if args.summary:
+        sys.stdout.write(sweep.format_summary(sweep.summarize(runs, args.store, keys), keys))
+    if args.plot:
+        sweep.plot_summary(runs, args.store, keys, args.axis, args.plot)
+    return 0
