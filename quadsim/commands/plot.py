@@ -1,0 +1,63 @@
+"""``quadsim plot``: the paper's Figs. 4-13 (and more) for one run, as PNG files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from quadsim.cli import add_config_args
+
+    p = sub.add_parser(
+        "plot", help="draw the paper's figures for one run (PNG)",
+        description="Run the engagement (or read a trajectory CSV) and draw its figures: horizontal and "
+                    "vertical engagement (platform solid, quadrotor dashed, as in the paper's Figs. 4-5, "
+                    "9-10), yaw, pitch and roll rates (Figs. 6-8, 11-13), a 3D view, speed, miss distance, "
+                    "attitude and rotor speeds.")
+    add_config_args(p)
+    p.add_argument("-o", "--outdir", required=True, metavar="DIR", help="folder for the PNG files")
+    p.add_argument("--from", dest="from_csv", metavar="PATH.csv",
+                   help="plot a trajectory CSV (quadsim run --trajectory) instead of running")
+    p.add_argument("--prefix", default="", help="file-name prefix, e.g. conf6_ (default none)")
+    p.add_argument("--dpi", type=int, default=120, help="resolution (default 120: 768x576 px figures)")
+    p.set_defaults(func=_plot)
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from quadsim import config
+    from quadsim.cli import UserError
+
+    if not 20 <= args.dpi <= 1200:
+        raise UserError(f"--dpi {args.dpi}: must be between 20 and 1200")
+    if "/" in args.prefix or "\\" in args.prefix:
+        raise UserError(f"--prefix {args.prefix!r}: must not contain a path separator")
+    cfg = config.resolve(args.config, args.preset, args.sets)
+    if args.from_csv:
+        from quadsim.log import load_csv
+
+        try:
+            traj = load_csv(args.from_csv)
+        except FileNotFoundError:
+            raise UserError(f"--from {args.from_csv!r}: no such file") from None
+        except ValueError as e:
+            raise UserError(f"--from {args.from_csv!r}: {e}") from None
+        label = args.from_csv
+    else:
+        from quadsim import sim
+
+        res = sim.run(cfg)
+        traj = res.traj
+        label = f"{cfg.guidance.law.upper()}, {cfg.platform.speed_kmh:g} km/h, {res.status}"
+    if len(traj) < 2:
+        raise UserError(f"the trajectory has {len(traj)} rows: at least 2 are needed to plot")
+    from quadsim.plots import plot_run
+
+    try:
+        paths = plot_run(traj, args.outdir, label=label, prefix=args.prefix, capture_m=cfg.sim.capture_m,
+                         dpi=args.dpi)
+    except OSError as e:
+        raise UserError(f"-o {args.outdir!r}: {e.strerror or e}") from None
+    for p in paths:
+        sys.stdout.write(f"{p}\n")
+    return 0
