@@ -787,6 +787,9 @@ class VideoWriter:
             if self._error is not None and not discard:
                 raise RuntimeError(f"video encoder failed: {_one_line(self._error)}")
             return None
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self._tmp, 0o666 & ~umask)  # mkstemp made it private; give it the user's usual mode
         os.replace(self._tmp, self.path)
         return self.path
 
