@@ -8,6 +8,8 @@ It writes:
   (and the 3D view, speed, miss distance, attitude and rotor speeds) for configurations 5 and 6;
 - ``media/conf6_lhg_30kmh.mp4`` (640x480, 30 fps, chase camera) and ``media/conf6_lhg_30kmh.gif``
   (480x360, 15 fps), the video of configuration 6 (LHG, 30 km/h);
+- ``media/demo.gif`` and ``media/fig_conf6_horizontal.png``: copies of the GIF and of conf. 6's
+  horizontal engagement under the names the README embeds (the only media that are committed);
 - and it prints ``quadsim crosscheck``'s report when that module is installed.
 
 Every file is named after the configuration that produced it. Configurations 5 and 6 are taken from
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -40,6 +43,11 @@ def _step(what: str, fn: Callable[[], Any], timings: list[tuple[str, float]]) ->
     sys.stdout.write(f"    done in {dt:.1f} s\n")
     sys.stdout.flush()
     return out
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    shutil.copyfile(src, dst)
+    return dst
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -76,8 +84,10 @@ def main(argv: list[str] | None = None) -> int:
                              traj, figs, label=title, prefix=f"{label}_", capture_m=cfg.sim.capture_m),
                          timings)
 
-    rc = 0
     label6, cfg6 = configs[5]
+    written.append(_copy(figs / f"{label6}_horizontal.png", out / "fig_conf6_horizontal.png"))
+
+    rc = 0
     status6 = str(rows[5]["status"])
     try:
         from quadsim import render
@@ -101,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout.write(f"    {stats['frames']} frames {stats['width']}x{stats['height']} at "
                              f"{stats['fps']:g} fps: {stats['fps_wall']:.0f} frames/s\n")
             written.append(path)
+        written.append(_copy(out / f"{label6}.gif", out / "demo.gif"))
 
     if importlib.util.find_spec("quadsim.crosscheck") is not None:
         from quadsim.cli import main as cli_main
