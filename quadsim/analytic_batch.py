@@ -112,32 +112,32 @@ def _normalised(qw, qx, qy, qz):
     return qw / n, qx / n, qy / n, qz / n
 
 
-@njit(cache=True, inline="always")
-def _accel(p, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, h):
-    """(dv_w, domega_b) of the module docstring at one stage; the quaternion is normalised first
-    (as MuJoCo's kinematics do)."""
-    qw, qx, qy, qz = _normalised(qw, qx, qy, qz)
-    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r02 = 2.0 * (qx * qz + qw * qy)
-    r10 = 2.0 * (qx * qy + qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    r12 = 2.0 * (qy * qz - qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    m = p[P_M]
-    ax = (thrust * r02 - p[P_KX] * vx + fx) / m
-    ay = (thrust * r12 - p[P_KY] * vy + fy) / m
-    az = (thrust * r22 - p[P_KZ] * vz + fz) / m - p[P_G]
+@njit(cache=True, inline="always", error_model="numpy")
+def _accel(P, i, im, ijx, ijy, ijz, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz, fx, fy, fz,
+           twx, twy, twz, h):
+    """(dv_w, domega_b) of the module docstring at one stage; im = 1/m, ij* = 1/J*. The rotation is
+    that of the normalised quaternion (as MuJoCo's kinematics use), written with 1/|q|^2."""
+    s2 = qw * qw + qx * qx + qy * qy + qz * qz
+    u = 2.0 / s2 if s2 >= MINVAL else 2.0  # a diverging run's quaternion may reach zero norm
+    r00 = 1.0 - u * (qy * qy + qz * qz)
+    r01 = u * (qx * qy - qw * qz)
+    r02 = u * (qx * qz + qw * qy)
+    r10 = u * (qx * qy + qw * qz)
+    r11 = 1.0 - u * (qx * qx + qz * qz)
+    r12 = u * (qy * qz - qw * qx)
+    r20 = u * (qx * qz - qw * qy)
+    r21 = u * (qy * qz + qw * qx)
+    r22 = 1.0 - u * (qx * qx + qy * qy)
+    ax = (thrust * r02 - P[i, P_KX] * vx + fx) * im
+    ay = (thrust * r12 - P[i, P_KY] * vy + fy) * im
+    az = (thrust * r22 - P[i, P_KZ] * vz + fz) * im - P[i, P_G]
     bx = r00 * twx + r10 * twy + r20 * twz  # R^T t_w: the applied torque in the body frame
     by = r01 * twx + r11 * twy + r21 * twz
     bz = r02 * twx + r12 * twy + r22 * twz
-    jx, jy, jz = p[P_JX], p[P_JY], p[P_JZ]
-    lx, ly, lz = jx * wx, jy * wy, jz * wz + h  # angular momentum, the rotors' spin included
-    dwx = (tx + bx - (wy * lz - wz * ly) - p[P_CPHI] * wx) / jx
-    dwy = (ty + by - (wz * lx - wx * lz) - p[P_CTH] * wy) / jy
-    dwz = (tz + bz - (wx * ly - wy * lx) - p[P_CPSI] * wz) / jz
+    lx, ly, lz = P[i, P_JX] * wx, P[i, P_JY] * wy, P[i, P_JZ] * wz + h  # angular momentum, rotors' spin included
+    dwx = (tx + bx - (wy * lz - wz * ly) - P[i, P_CPHI] * wx) * ijx
+    dwy = (ty + by - (wz * lx - wx * lz) - P[i, P_CTH] * wy) * ijy
+    dwz = (tz + bz - (wx * ly - wy * lx) - P[i, P_CPSI] * wz) * ijz
     return ax, ay, az, dwx, dwy, dwz
 
 
@@ -150,39 +150,41 @@ def _qdot(qw, qx, qy, qz, wx, wy, wz):
             0.5 * (qw * wz + qx * wy - qy * wx))
 
 
-@njit(cache=True)
-def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
-    """One classical RK4 step of h seconds of one row, in place (module docstring); returns 1 for a
-    MuJoCo-style warning (a bad state or acceleration), else 0."""
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, I, h):
+    """One classical RK4 step of h seconds of row i, in place (module docstring): Omega_j = om*, the
+    vehicle's applied world force and torque (fx, fy, fz, twx, twy, twz). Returns 1 for a MuJoCo-style
+    warning (a bad state or acceleration), else 0. Rows are indexed, not sliced: no views per step."""
     qa, va = I[kernel.I_QPOS], I[kernel.I_QVEL]
-    b, L = p[P_B], p[P_L]
-    c1, c2, c3, c4 = ctrl[0], ctrl[1], ctrl[2], ctrl[3]
-    if p[P_PHYS] == 1.0:  # MuJoCo clamps ctrl to the actuator's ctrlrange
-        hi = b * p[P_OMAX2]
+    b, L = P[i, P_B], P[i, P_L]
+    c1, c2, c3, c4 = ctrl[i, 0], ctrl[i, 1], ctrl[i, 2], ctrl[i, 3]
+    if P[i, P_PHYS] == 1.0:  # MuJoCo clamps ctrl to the actuator's ctrlrange
+        hi = b * P[i, P_OMAX2]
         c1, c2, c3, c4 = min(max(c1, 0.0), hi), min(max(c2, 0.0), hi), min(max(c3, 0.0), hi), min(max(c4, 0.0), hi)
     thrust = c1 + c2 + c3 + c4
     tx = L * (c2 - c4)
     ty = L * (c1 - c3)
-    tz = p[P_DRAG] / b * (-c1 + c2 - c3 + c4)
-    hz = p[P_JV] * (p[P_SP1] * om[0] + p[P_SP1 + 1] * om[1] + p[P_SP1 + 2] * om[2] + p[P_SP1 + 3] * om[3])
-    fx, fy, fz, twx, twy, twz = xf[0], xf[1], xf[2], xf[3], xf[4], xf[5]
+    tz = P[i, P_DRAG] / b * (-c1 + c2 - c3 + c4)
+    hz = P[i, P_JV] * (P[i, P_SP1] * om1 + P[i, P_SP1 + 1] * om2 + P[i, P_SP1 + 2] * om3 + P[i, P_SP1 + 3] * om4)
+    im, ijx, ijy, ijz = 1.0 / P[i, P_M], 1.0 / P[i, P_JX], 1.0 / P[i, P_JY], 1.0 / P[i, P_JZ]
 
-    x0, y0, z0 = qpos[qa], qpos[qa + 1], qpos[qa + 2]
-    qw0, qx0, qy0, qz0 = qpos[qa + 3], qpos[qa + 4], qpos[qa + 5], qpos[qa + 6]
-    vx0, vy0, vz0 = qvel[va], qvel[va + 1], qvel[va + 2]
-    wx0, wy0, wz0 = qvel[va + 3], qvel[va + 4], qvel[va + 5]
+    x0, y0, z0 = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
+    qw0, qx0, qy0, qz0 = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
+    vx0, vy0, vz0 = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
+    wx0, wy0, wz0 = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
     warn = 0
     for j in range(7):
-        if _bad(qpos[qa + j]):
+        if _bad(qpos[i, qa + j]):
             warn = 1
     for j in range(6):
-        if _bad(qvel[va + j]):
+        if _bad(qvel[i, va + j]):
             warn = 1
 
     # stage 1 at the state
     e1w, e1x, e1y, e1z = _qdot(qw0, qx0, qy0, qz0, wx0, wy0, wz0)
-    a1x, a1y, a1z, d1x, d1y, d1z = _accel(p, qw0, qx0, qy0, qz0, vx0, vy0, vz0, wx0, wy0, wz0, thrust, tx, ty,
-                                          tz, fx, fy, fz, twx, twy, twz, hz)
+    a1x, a1y, a1z, d1x, d1y, d1z = _accel(P, i, im, ijx, ijy, ijz,
+                                          qw0, qx0, qy0, qz0, vx0, vy0, vz0,
+                                          wx0, wy0, wz0, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     if _bad(a1x) or _bad(a1y) or _bad(a1z) or _bad(d1x) or _bad(d1y) or _bad(d1z):
         warn = 1
     # stage 2 at X0 + (h/2) K1
@@ -191,66 +193,80 @@ def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
     vx2, vy2, vz2 = vx0 + g * a1x, vy0 + g * a1y, vz0 + g * a1z
     wx2, wy2, wz2 = wx0 + g * d1x, wy0 + g * d1y, wz0 + g * d1z
     e2w, e2x, e2y, e2z = _qdot(qw, qx, qy, qz, wx2, wy2, wz2)
-    a2x, a2y, a2z, d2x, d2y, d2z = _accel(p, qw, qx, qy, qz, vx2, vy2, vz2, wx2, wy2, wz2, thrust, tx, ty, tz,
-                                          fx, fy, fz, twx, twy, twz, hz)
+    a2x, a2y, a2z, d2x, d2y, d2z = _accel(P, i, im, ijx, ijy, ijz,
+                                          qw, qx, qy, qz, vx2, vy2, vz2,
+                                          wx2, wy2, wz2, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     # stage 3 at X0 + (h/2) K2
     qw, qx, qy, qz = qw0 + g * e2w, qx0 + g * e2x, qy0 + g * e2y, qz0 + g * e2z
     vx3, vy3, vz3 = vx0 + g * a2x, vy0 + g * a2y, vz0 + g * a2z
     wx3, wy3, wz3 = wx0 + g * d2x, wy0 + g * d2y, wz0 + g * d2z
     e3w, e3x, e3y, e3z = _qdot(qw, qx, qy, qz, wx3, wy3, wz3)
-    a3x, a3y, a3z, d3x, d3y, d3z = _accel(p, qw, qx, qy, qz, vx3, vy3, vz3, wx3, wy3, wz3, thrust, tx, ty, tz,
-                                          fx, fy, fz, twx, twy, twz, hz)
+    a3x, a3y, a3z, d3x, d3y, d3z = _accel(P, i, im, ijx, ijy, ijz,
+                                          qw, qx, qy, qz, vx3, vy3, vz3,
+                                          wx3, wy3, wz3, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     # stage 4 at X0 + h K3
     qw, qx, qy, qz = qw0 + h * e3w, qx0 + h * e3x, qy0 + h * e3y, qz0 + h * e3z
     vx4, vy4, vz4 = vx0 + h * a3x, vy0 + h * a3y, vz0 + h * a3z
     wx4, wy4, wz4 = wx0 + h * d3x, wy0 + h * d3y, wz0 + h * d3z
     e4w, e4x, e4y, e4z = _qdot(qw, qx, qy, qz, wx4, wy4, wz4)
-    a4x, a4y, a4z, d4x, d4y, d4z = _accel(p, qw, qx, qy, qz, vx4, vy4, vz4, wx4, wy4, wz4, thrust, tx, ty, tz,
-                                          fx, fy, fz, twx, twy, twz, hz)
+    a4x, a4y, a4z, d4x, d4y, d4z = _accel(P, i, im, ijx, ijy, ijz,
+                                          qw, qx, qy, qz, vx4, vy4, vz4,
+                                          wx4, wy4, wz4, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
 
     s = h / 6.0
-    qpos[qa] = x0 + s * (vx0 + 2.0 * vx2 + 2.0 * vx3 + vx4)
-    qpos[qa + 1] = y0 + s * (vy0 + 2.0 * vy2 + 2.0 * vy3 + vy4)
-    qpos[qa + 2] = z0 + s * (vz0 + 2.0 * vz2 + 2.0 * vz3 + vz4)
+    qpos[i, qa] = x0 + s * (vx0 + 2.0 * vx2 + 2.0 * vx3 + vx4)
+    qpos[i, qa + 1] = y0 + s * (vy0 + 2.0 * vy2 + 2.0 * vy3 + vy4)
+    qpos[i, qa + 2] = z0 + s * (vz0 + 2.0 * vz2 + 2.0 * vz3 + vz4)
     nw = qw0 + s * (e1w + 2.0 * e2w + 2.0 * e3w + e4w)
     nx = qx0 + s * (e1x + 2.0 * e2x + 2.0 * e3x + e4x)
     ny = qy0 + s * (e1y + 2.0 * e2y + 2.0 * e3y + e4y)
     nz = qz0 + s * (e1z + 2.0 * e2z + 2.0 * e3z + e4z)
     # normalised after the step, as MuJoCo does
-    qpos[qa + 3], qpos[qa + 4], qpos[qa + 5], qpos[qa + 6] = _normalised(nw, nx, ny, nz)
-    qvel[va] = vx0 + s * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
-    qvel[va + 1] = vy0 + s * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
-    qvel[va + 2] = vz0 + s * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
-    qvel[va + 3] = wx0 + s * (d1x + 2.0 * d2x + 2.0 * d3x + d4x)
-    qvel[va + 4] = wy0 + s * (d1y + 2.0 * d2y + 2.0 * d3y + d4y)
-    qvel[va + 5] = wz0 + s * (d1z + 2.0 * d2z + 2.0 * d3z + d4z)
+    qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6] = _normalised(nw, nx, ny, nz)
+    qvel[i, va] = vx0 + s * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
+    qvel[i, va + 1] = vy0 + s * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
+    qvel[i, va + 2] = vz0 + s * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
+    qvel[i, va + 3] = wx0 + s * (d1x + 2.0 * d2x + 2.0 * d3x + d4x)
+    qvel[i, va + 4] = wy0 + s * (d1y + 2.0 * d2y + 2.0 * d3y + d4y)
+    qvel[i, va + 5] = wz0 + s * (d1z + 2.0 * d2z + 2.0 * d3z + d4z)
     # rotor hinges: no axial torque, so the hinge acceleration is -domega_z and each stage's hinge rate
     # is its start value minus that stage's change of r
     dr = s * ((wz2 - wz0) * 2.0 + (wz3 - wz0) * 2.0 + (wz4 - wz0))
     ddr = s * (d1z + 2.0 * d2z + 2.0 * d3z + d4z)
     for j in range(4):
         vr = I[kernel.I_QVR1 + j]
-        v0 = qvel[vr]
-        qpos[I[kernel.I_QPR1 + j]] += h * v0 - dr
-        qvel[vr] = v0 - ddr
+        v0 = qvel[i, vr]
+        qpos[i, I[kernel.I_QPR1 + j]] += h * v0 - dr
+        qvel[i, vr] = v0 - ddr
     return warn
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
+def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
+    """:func:`_rk4` on one row given as 1-D arrays: p (NP,), om (4,) rad/s, qpos (11,), qvel (10,),
+    ctrl (4,) N, xf (6,) world force N and torque N m; in place, returns the warning flag."""
+    return _rk4(0, p.reshape((1, p.size)), om[0], om[1], om[2], om[3], qpos.reshape((1, qpos.size)),
+                qvel.reshape((1, qvel.size)), ctrl.reshape((1, ctrl.size)), xf[0], xf[1], xf[2], xf[3], xf[4], xf[5],
+                I, h)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _advance_block(lo, hi, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
     bq = I[kernel.I_BODY]
     for i in range(lo, hi):
         if S[i, S_STATUS] != RUNNING:
             continue
         for _ in range(NSUB[i]):
-            WARN[i] += rk4_step_row(P[i], S[i, S_OM1 : S_OM1 + 4], qpos[i], qvel[i], ctrl[i], xfrc[i, bq], I, H[i])
+            WARN[i] += _rk4(i, P, S[i, S_OM1], S[i, S_OM1 + 1], S[i, S_OM1 + 2], S[i, S_OM1 + 3], qpos, qvel, ctrl,
+                            xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2], xfrc[i, bq, 3], xfrc[i, bq, 4],
+                            xfrc[i, bq, 5], I, H[i])
         if S[i, S_K] >= KMAX[i]:  # sim.run's loop has made its last decision: a timeout
             S[i, S_STATUS] = TIMEOUT
     return kernel.control_step(P[lo:hi], S[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
                                mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, False, logbuf)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def advance_parallel(nblk, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
     """One control period of every RUNNING row: physics, then control_step, in nblk blocks on threads."""
     n = P.shape[0]
@@ -261,7 +277,7 @@ def advance_parallel(nblk, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, l
     return counts.sum()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def advance_serial(P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
     """advance_parallel on one thread."""
     return _advance_block(0, P.shape[0], P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB,
@@ -306,6 +322,35 @@ class AnalyticDriver(Driver):
             import numba
 
             numba.set_num_threads(min(nthread, numba.config.NUMBA_NUM_THREADS))
+        self._pool = None
+        if self.nblk > 1:  # the kernel runs (GIL released) on a helper thread while this one draws
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="quadsim-analytic")
+
+    def period(self) -> int:
+        """One control period, with the next disturbance top-ups drawn while the kernel runs.
+
+        Safe because a top-up only writes ring samples after those the kernel reads now: with a
+        margin of 4 steps every running slot's ring already covers this period's decision, and the
+        window of chunk + 1 samples never wraps onto it (``nch`` = chunk + 2). A row's step count read
+        while the kernel advances it is at most one step ahead, which only draws one more sample.
+        """
+        if self._pool is None:
+            return super().period()
+        fut = self._pool.submit(self.advance)
+        try:
+            self._top_up(margin=4)
+        finally:
+            n = fut.result()
+        return n
+
+    def run(self, jobs, on_result) -> None:  # noqa: ANN001 - as Driver.run
+        try:
+            super().run(jobs, on_result)
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown()
 
     def _prepare(self, slot: int, cfg: Config) -> None:
         from quadsim.model import hub_inertia

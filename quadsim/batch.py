@@ -42,12 +42,20 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 import mujoco
+import numba
 import numpy as np
 from numba import njit, prange
 
 from quadsim import config, disturbance, engine, kernel
 from quadsim.config import Config
 from quadsim.sim import metrics_from_state
+
+# numba's parallel kernels here run between MuJoCo's batch steps, on cores that the Batch's threads
+# and often other processes share. OpenMP's spinning barriers then collapse: the analytic kernel ran
+# 10x slower than on one thread with a busy second core, where the workqueue layer (threads that
+# sleep when idle) kept its speed. Chosen only if nothing picked a layer before.
+if numba.config.THREADING_LAYER == "default":
+    numba.config.THREADING_LAYER = "workqueue"
 
 BACKENDS = ("engine", "analytic")
 IDLE = -1.0  # S_STATUS of a slot without a run (the kernel skips every row that is not RUNNING)
@@ -324,10 +332,12 @@ class Driver:
         if over.any():
             S[over, kernel.S_STATUS] = kernel.TIMEOUT
 
-    def _top_up(self) -> None:
+    def _top_up(self, margin: int = 2) -> None:
+        """Draw the next chunk of disturbance samples for the running slots whose ring covers fewer
+        than ``margin`` more control steps."""
         S = self.S
         k = S[:, kernel.S_K].astype(np.int64)
-        due = np.flatnonzero((S[:, kernel.S_STATUS] == kernel.RUNNING) & (self.ring.covered - k <= 2))
+        due = np.flatnonzero((S[:, kernel.S_STATUS] == kernel.RUNNING) & (self.ring.covered - k <= margin))
         for slot in due.tolist():
             self.ring.top_up(slot, int(k[slot]))
 
@@ -337,25 +347,29 @@ class Driver:
         self._end_at_kmax()
         return self.control_all()
 
+    def period(self) -> int:
+        """Top up the rings, then :meth:`advance`."""
+        self._top_up()
+        return self.advance()
+
     def run(self, jobs: Iterator[tuple[int, Config]], on_result: OnResult) -> None:
         self.fill(range(self.n), jobs, on_result)
         while self.live:
-            self._top_up()
-            n_run = self.advance()
+            n_run = self.period()
             if n_run < self.live:
                 freed = self.collect(on_result)
                 if freed:
                     self.fill(freed, jobs, on_result)
 
 
-_PACK_CACHE: dict[Config, np.ndarray] = {}
+_PACK_CACHE: dict[tuple, np.ndarray] = {}
 
 
 def _packed(cfg: Config) -> np.ndarray:
     """kernel.pack(cfg), cached on the config without its seed (P rows do not depend on sim.seed)."""
-    from dataclasses import replace
-
-    key = replace(cfg, sim=replace(cfg.sim, seed=0))
+    sp = cfg.sim
+    key = (cfg.quad, cfg.platform, cfg.guidance, cfg.control, cfg.disturbance, sp.dt_s, sp.integrator,
+           sp.control_dt_s, sp.t_max_s, sp.capture_m, sp.divergence_m)
     row = _PACK_CACHE.get(key)
     if row is None:
         if len(_PACK_CACHE) > 4096:
@@ -365,8 +379,6 @@ def _packed(cfg: Config) -> np.ndarray:
 
 
 def _numba_threads() -> int:
-    import numba
-
     return int(numba.get_num_threads())
 
 

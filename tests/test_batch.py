@@ -158,7 +158,8 @@ def test_analytic_accelerations_match_the_ode_module(scene) -> None:
     c = ctrl
     L, db = cfg.quad.arm_m, cfg.quad.d / cfg.quad.b
     h = cfg.quad.jv * float(np.dot(cfg.quad.spin_sign, om))
-    acc = ab._accel.py_func(p, *qpos[3:7], *qvel[:6], c.sum(), L * (c[1] - c[3]), L * (c[0] - c[2]),
+    inv = 1.0 / np.array([cfg.quad.mass_kg, cfg.quad.jx, cfg.quad.jy, cfg.quad.jz])
+    acc = ab._accel.py_func(p[None], 0, *inv, *qpos[3:7], *qvel[:6], c.sum(), L * (c[1] - c[3]), L * (c[0] - c[2]),
                             db * (-c[0] + c[1] - c[2] + c[3]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
     x = np.concatenate([qpos[:7], qvel[:6]])
     ref = ode.newton_euler_rhs(0.0, x, om, cfg.quad)
@@ -180,8 +181,10 @@ def test_analytic_backend_agrees_with_the_engine(table2_pair) -> None:
         assert a["status"] == b["status"]
         dt = c.sim.control_dt_s
         if a["t_final_s"] is not None:
-            # the ending is decided on the 0.1 m threshold: a round-off difference could move it by a
-            # step (measured: never, on these runs and on Table 2's six)
+            # the ending is decided on the 0.1 m threshold: a round-off difference can move it by a
+            # step where the miss crosses 0.1 m slowly (measured here: never). BPG runs that orbit
+            # the platform just outside the radius can differ by whole orbits (docs/sweeps.md), so
+            # these runs are LHG, PN, or BPG against a static or slow platform.
             assert abs(a["t_final_s"] - b["t_final_s"]) <= 1.01 * dt
         # round-off (1e-16 per step) grows through the disturbed closed loop: 2e-5 m and 3e-7 relative
         # were the largest differences measured over Table 2's six runs; allow 5x
