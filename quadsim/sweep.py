@@ -311,8 +311,10 @@ def _run_dask(todo: list[Run], write: Callable, backend: str, batch: int, schedu
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
-        try:
-            client = Client(scheduler, timeout="10s")
+        import dask
+
+        try:  # a typo in the address should not hang the command: 10 s unless configured
+            client = Client(scheduler, timeout=dask.config.get("quadsim.connect_timeout", "10s"))
         except (OSError, ValueError, TimeoutError) as e:
             raise ConfigError(f"--scheduler {scheduler}: cannot connect ({e})") from None
     try:
@@ -459,3 +461,68 @@ def export_csv(store_path: str | Path, out: Any) -> int:
         w.writerow([r["run_id"], *[_cell(r["grid"].get(k)) for k in keys], r["seed"], r["status"],
                     *["" if r[m] is None else repr(r[m]) for m in EXPORT_METRICS], r["error"] or ""])
     return len(rows)
+
+
+def compare_stores(path_a: str | Path, path_b: str | Path) -> dict[str, Any]:
+    """Run-by-run differences between two stores of the same runs (e.g. the engine and analytic
+    backends on one spec), over the run ids both hold.
+
+    Returns a dict: ``runs`` compared, ``same_status``, ``status_pairs`` {"a->b": count} where they
+    differ, and over the runs captured in both: ``t_final_equal`` (bitwise), ``t_final_abs_diff_s``
+    (max, p99), ``min_miss_abs_diff_m`` (max, median), ``max_speed_rel_diff`` and ``energy_rel_diff``
+    (max, median), and per grid point the capture rates and t_F means of both.
+    """
+    with Store(path_a, readonly=True) as sa, Store(path_b, readonly=True) as sb:
+        ra = {r["run_id"]: r for r in sa.rows()}
+        rb = {r["run_id"]: r for r in sb.rows()}
+        keys = sa.grid_keys()
+    common = [k for k in ra if k in rb]
+    pairs: dict[str, int] = {}
+    both = []
+    for k in common:
+        a, b = ra[k], rb[k]
+        if a["status"] != b["status"]:
+            key = f"{a['status']}->{b['status']}"
+            pairs[key] = pairs.get(key, 0) + 1
+        elif a["status"] == "captured":
+            both.append((a, b))
+
+    def stat(vals: list[float], *qs: str) -> dict[str, float | None]:
+        v = np.abs(np.array(vals, dtype=float))
+        out: dict[str, float | None] = {}
+        for q in qs:
+            out[q] = None if not v.size else float(v.max() if q == "max" else np.median(v) if q == "median"
+                                                    else np.percentile(v, 99))
+        return out
+
+    dtf = [b["t_final_s"] - a["t_final_s"] for a, b in both]
+    points: dict[str, dict[str, Any]] = {}
+    for k in common:
+        a, b = ra[k], rb[k]
+        pk = _point_key(a["grid"], keys)
+        p = points.setdefault(pk, {"grid": a["grid"], "runs": 0, "captured_a": 0, "captured_b": 0, "tf_a": [],
+                                   "tf_b": []})
+        p["runs"] += 1
+        for side, r in (("a", a), ("b", b)):
+            if r["status"] == "captured":
+                p[f"captured_{side}"] += 1
+                p[f"tf_{side}"].append(r["t_final_s"])
+    per_point = []
+    for p in points.values():
+        per_point.append({"grid": p["grid"], "runs": p["runs"],
+                          "capture_rate_a": p["captured_a"] / p["runs"], "capture_rate_b": p["captured_b"] / p["runs"],
+                          "t_final_mean_a_s": float(np.mean(p["tf_a"])) if p["tf_a"] else None,
+                          "t_final_mean_b_s": float(np.mean(p["tf_b"])) if p["tf_b"] else None})
+    return {
+        "runs": len(common),
+        "same_status": len(common) - sum(pairs.values()),
+        "status_pairs": pairs,
+        "captured_both": len(both),
+        "t_final_equal": int(sum(d == 0.0 for d in dtf)),
+        "t_final_within_1_step": int(sum(abs(d) <= 1.0001e-3 for d in dtf)),
+        "t_final_abs_diff_s": stat(dtf, "max", "p99"),
+        "min_miss_abs_diff_m": stat([b["min_miss_m"] - a["min_miss_m"] for a, b in both], "max", "median"),
+        "max_speed_rel_diff": stat([b["max_speed_mps"] / a["max_speed_mps"] - 1 for a, b in both], "max", "median"),
+        "energy_rel_diff": stat([b["energy_j"] / a["energy_j"] - 1 for a, b in both], "max", "median"),
+        "per_point": per_point,
+    }

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 import os
 import signal
 import sqlite3
@@ -246,15 +247,35 @@ def test_process_pool_sweep_equals_the_local_one(local, tmp_path) -> None:
 
 @pytest.mark.slow
 def test_dask_local_cluster_of_two_workers_equals_the_local_sweep(local, tmp_path) -> None:
-    pytest.importorskip("dask.distributed")
+    distributed = pytest.importorskip("dask.distributed")
     spec_path, _, text = local
     spec = sweep.load_spec(spec_path)
-    store = tmp_path / "dask.sqlite"
+    runs = sweep.expand(spec)
     chunks: list[int] = []
-    # the client and the cluster are closed by run_sweep, so the suite's warnings-as-errors stay quiet
-    rep = sweep.run_sweep(sweep.expand(spec), store, grid_keys=list(spec.grid), scheduler="local", workers=2,
-                          chunk=2, on_chunk=chunks.append)
+    # --scheduler local: run_sweep starts a LocalCluster of 2 worker processes and closes it (and its
+    # client) itself, so the suite's warnings-as-errors stay quiet
+    store = tmp_path / "dask.sqlite"
+    rep = sweep.run_sweep(runs, store, grid_keys=list(spec.grid), scheduler="local", workers=2, chunk=2,
+                          on_chunk=chunks.append)
     assert rep.ran == 8 and chunks == [2, 2, 2, 2]  # four tasks, each written in its own transaction
     assert _export(store) == text
+    # --scheduler ADDRESS: an existing cluster, which run_sweep leaves running
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=logging.ERROR) as cluster:
+        store2 = tmp_path / "dask2.sqlite"
+        rep = sweep.run_sweep(runs, store2, grid_keys=list(spec.grid), scheduler=cluster.scheduler_address)
+        assert rep.ran == 8 and _export(store2) == text
+        assert len(cluster.workers) == 2
     with sqlite3.connect(store) as con:
         assert json.loads(con.execute("SELECT value FROM meta WHERE key = 'backend'").fetchone()[0]) == "engine"
+
+
+def test_unreachable_scheduler_exits_2(local, capsys) -> None:
+    dask = pytest.importorskip("dask")
+    spec_path, _, _ = local
+    capsys.readouterr()
+    fresh = str(spec_path.parent / "unreached.sqlite")
+    with dask.config.set({"quadsim.connect_timeout": "1s"}):
+        rc = cli.main(["sweep", str(spec_path), "--store", fresh, "--scheduler", "tcp://127.0.0.1:9"])
+    assert rc == 2
+    assert "--scheduler" in capsys.readouterr().err
