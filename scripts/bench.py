@@ -1,0 +1,231 @@
+#!/usr/bin/env python3
+"""Throughput of quadsim on the paper's scene, measured side by side in one process.
+
+    python scripts/bench.py [--json] [--quick] [--skip-extras]
+
+Figures (physics steps per wall second unless noted):
+
+- ``bare_mj_step_per_s``: ``mj_step(m, d, 1000)`` on the scene of :func:`quadsim.engine.model_for`
+  from the hover keyframe, RK4 (the default); ``bare_mj_step_by_integrator`` for all three.
+- ``single_steps_per_s``: one full engagement with logging (``sim.run(cfg, log=True)``, the default
+  config: LHG at 30 km/h with disturbances), sim steps / wall time of the call; the first call (numba
+  compile) is excluded, the median of the repeats is reported.
+- ``bare_batch_steps_per_s``: ``mujoco.batch.Batch.step()`` of N = 1024 simulations of the scene.
+- ``batch_steps_per_s``: the full closed loop on that Batch (``batch.run_many``, N = 1024 runs of the
+  default config with seeds 0..N-1, shortened to ``sim.t_max_s``), sim steps / wall of the call.
+- ``analytic_batch_steps_per_s``: the same on the analytic backend with N = 16384 runs.
+- ``table2_wall_s``: ``quadsim.table2.run_table2()`` (six runs in this process) after a warm-up.
+
+Bare and closed-loop figures are measured in alternating rounds and the medians kept, so load from
+other processes hits both alike. Goals (issue 5): single >= 40 % of bare mj_step, batch >= 70 % of
+bare Batch.step, analytic >= 4.5 M steps/s, Table 2 <= 2 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported, for quadsim.render's figures
+
+GOALS = {"single_over_bare": 0.40, "batch_over_bare_batch": 0.70, "analytic_batch_steps_per_s": 4.5e6,
+         "table2_wall_s": 2.0}
+
+
+def bare_mj_step(integrator: str, seconds: float) -> float:
+    import mujoco
+
+    from quadsim import engine
+    from quadsim.params import QuadParams, SimParams
+
+    m, idx = engine.model_for(QuadParams(), SimParams(integrator=integrator))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, idx.key_hover)
+    mujoco.mj_step(m, d, 1000)
+    steps, t0 = 0, time.perf_counter()
+    while (el := time.perf_counter() - t0) < seconds:
+        mujoco.mj_step(m, d, 1000)
+        steps += 1000
+    return steps / el
+
+
+def single(repeats: int) -> tuple[float, int]:
+    from quadsim import config, sim
+
+    cfg = config.build({})
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = sim.run(cfg, log=True)
+        rates.append(res.metrics["sim_steps"] / (time.perf_counter() - t0))
+    return statistics.median(rates), res.metrics["sim_steps"]
+
+
+def bare_batch(n: int, seconds: float) -> float:
+    from mujoco.batch import Batch
+
+    from quadsim import config, engine
+
+    cfg = config.build({})
+    m, idx = engine.model_for(cfg.quad, cfg.sim)
+    b = Batch(m, n)
+    b.reset(keyframe=idx.key_hover)
+    b.step(nstep=5)
+    calls, t0 = 0, time.perf_counter()
+    while (el := time.perf_counter() - t0) < seconds:
+        b.step()
+        calls += 1
+    return calls * n / el
+
+
+def closed_loop(backend: str, n: int, t_max: float) -> tuple[float, float]:
+    """(sim steps / s, wall s) of n default runs of t_max seconds on a backend."""
+    from quadsim import batch, config
+
+    cfgs = [config.build({"sim.seed": i, "sim.t_max_s": t_max}) for i in range(n)]
+    t0 = time.perf_counter()
+    out = batch.run_many(cfgs, backend, batch=n)
+    wall = time.perf_counter() - t0
+    bad = [r for r in out if r["status"] == "error"]
+    if bad:
+        raise RuntimeError(f"{len(bad)} runs failed in the benchmark: {bad[0]['error']}")
+    return sum(r["sim_steps"] for r in out) / wall, wall
+
+
+def table2_wall(repeats: int) -> float:
+    from quadsim.table2 import run_table2
+
+    run_table2("coherent")  # warm-up: models built, kernels compiled
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run_table2("coherent")
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls)
+
+
+def extras(quick: bool) -> dict:
+    """Figures of other quadsim benchmarks, where they exist."""
+    out: dict = {}
+    try:
+        from quadsim import bench_engine
+    except ImportError:
+        bench_engine = None
+    if bench_engine is not None:
+        try:
+            out["bench_engine_mj_step_per_s"] = bench_engine.mj_step_rates(0.3 if quick else 1.0)
+        except Exception as e:  # noqa: BLE001 - another module's benchmark: report, do not fail
+            out["bench_engine_mj_step_per_s"] = {"error": f"{type(e).__name__}: {e}"}
+    try:
+        from quadsim.render import bench_render
+    except ImportError:
+        bench_render = None
+    if bench_render is not None:
+        try:
+            out["bench_render"] = bench_render(nframes=30 if quick else 120)
+        except Exception as e:  # noqa: BLE001 - no EGL here, for instance
+            out["bench_render"] = {"error": f"{type(e).__name__}: {e}"}
+    return out
+
+
+def hardware() -> dict:
+    import mujoco
+    import numba
+    import numpy as np
+
+    import quadsim
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            names = [ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    return {"cpu": cpu, "cpus": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__,
+            "numba": numba.__version__, "numba_threading_layer": numba.config.THREADING_LAYER,
+            "mujoco": mujoco.__version__, "quadsim": quadsim.__version__,
+            "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--quick", action="store_true", help="shorter measurements (about 20 s)")
+    ap.add_argument("--skip-extras", action="store_true", help="leave out bench_engine and bench_render")
+    args = ap.parse_args(argv)
+    q = args.quick
+    rounds = 1 if q else 3
+    bare_s = 0.3 if q else 1.0
+    t_start = time.perf_counter()
+    log = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
+
+    from quadsim import batch  # noqa: F401 - sets numba's threading layer before any kernel runs
+
+    by_int = {name: bare_mj_step(name, bare_s) for name in ("euler", "implicitfast", "rk4")}
+    single(1)  # compile
+    bare, sing = [], []
+    for _ in range(rounds):
+        bare.append(bare_mj_step("rk4", bare_s))
+        rate, steps = single(3 if q else 5)
+        sing.append(rate)
+    log(f"bare mj_step {statistics.median(bare):.0f}/s, single {statistics.median(sing):.0f}/s")
+
+    n_b, t_b = 1024, (0.1 if q else 0.4)
+    closed_loop("engine", 64, 0.05)  # compile the batch kernels
+    bb, bc = [], []
+    for _ in range(1 if q else 2):
+        bb.append(bare_batch(n_b, 1.0 if q else 2.0))
+        bc.append(closed_loop("engine", n_b, t_b)[0])
+    log(f"bare Batch.step {statistics.median(bb):.0f}/s, closed loop {statistics.median(bc):.0f}/s")
+
+    n_a, t_a = 16384, (0.2 if q else 1.0)
+    closed_loop("analytic", 256, 0.05)
+    ana = [closed_loop("analytic", n_a, t_a) for _ in range(1 if q else 2)]
+    log(f"analytic {statistics.median(a for a, _ in ana):.0f}/s")
+
+    t2 = table2_wall(1 if q else 3)
+    log(f"table2 {t2:.3f} s")
+
+    res: dict = {
+        "bare_mj_step_per_s": statistics.median(bare),
+        "bare_mj_step_by_integrator": by_int,
+        "single_steps_per_s": statistics.median(sing),
+        "single_engagement_steps": steps,
+        "bare_batch_steps_per_s": statistics.median(bb),
+        "batch_steps_per_s": statistics.median(bc),
+        "batch_n": n_b, "batch_t_max_s": t_b,
+        "analytic_batch_steps_per_s": statistics.median(a for a, _ in ana),
+        "analytic_n": n_a, "analytic_t_max_s": t_a,
+        "analytic_wall_s": statistics.median(w for _, w in ana),
+        "table2_wall_s": t2,
+    }
+    res["single_over_bare"] = res["single_steps_per_s"] / res["bare_mj_step_per_s"]
+    res["batch_over_bare_batch"] = res["batch_steps_per_s"] / res["bare_batch_steps_per_s"]
+    res["batch_over_bare_mj_step"] = res["batch_steps_per_s"] / res["bare_mj_step_per_s"]
+    res["analytic_over_single"] = res["analytic_batch_steps_per_s"] / res["single_steps_per_s"]
+    res["goals"] = {
+        "single_over_bare": res["single_over_bare"] >= GOALS["single_over_bare"],
+        "batch_over_bare_batch": res["batch_over_bare_batch"] >= GOALS["batch_over_bare_batch"],
+        "analytic_batch_steps_per_s": res["analytic_batch_steps_per_s"] >= GOALS["analytic_batch_steps_per_s"],
+        "table2_wall_s": res["table2_wall_s"] <= GOALS["table2_wall_s"],
+    }
+    if not args.skip_extras:
+        res["extras"] = extras(q)
+    res["hardware"] = hardware()
+    res["bench_wall_s"] = time.perf_counter() - t_start
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        for k, v in res.items():
+            print(f"{k:28s} {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
