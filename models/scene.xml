@@ -10,9 +10,9 @@
 
   <visual>
     <global offwidth="1920" offheight="1080" azimuth="-120" elevation="-25"/>
-    <quality shadowsize="0"/>
+    <quality shadowsize="0" offsamples="0"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6" specular="0.1 0.1 0.1"/>
-    <map znear="0.01" zfar="2000"/>
+    <map znear="0.0007" zfar="42"/>
   </visual>
 
   <asset>
@@ -25,12 +25,11 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 50" dir="-0.3 -0.2 -1" castshadow="false"/>
-    <geom name="floor" type="plane" size="200 200 0.1" pos="40 0 0" material="ground"
+    <geom name="floor" type="plane" size="200 200 50" pos="40 0 0" material="ground"
           contype="0" conaffinity="0"/>
     <camera name="chase" mode="trackcom" target="quadrotor" pos="-6 -6 4" xyaxes="1 -1 0 0.35 0.35 1"/>
     <camera name="side" pos="35 -90 25" xyaxes="1 0 0 0 0.3 1"/>
     <camera name="top" pos="40 0 160" xyaxes="1 0 0 0 1 0"/>
-    <camera name="platform_cam" mode="fixed" pos="0 0 0" xyaxes="1 0 0 0 1 0"/>
   </worldbody>
 
   <!-- Hover at z = 2 m: ctrl = m g / 4 = 4.905 N per rotor; rotors at Omega_h = 313.209 rad/s with

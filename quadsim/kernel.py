@@ -78,7 +78,8 @@ P_TMAX = 46
 P_CAPTURE = 47
 P_DIVERGE = 48
 P_HOLD = 49
-P_PL = 50
+P_LHGSPD = 50
+P_PL = 51
 NP = P_PL + scenario.PL_SIZE
 
 # ---- layout of S (one row per run) -------------------------------------------------------------
@@ -153,6 +154,7 @@ def pack(cfg: Config) -> np.ndarray:
         "STARTUP": STARTUP_CODES[gd.startup], "VPE": gd.v_pe_mps, "TE": gd.t_e_s,
         "DT": sp.control_dt_s, "TMAX": sp.t_max_s, "CAPTURE": sp.capture_m, "DIVERGE": sp.divergence_m,
         "HOLD": float(hold_steps(cfg.disturbance, sp.control_dt_s)),
+        "LHGSPD": 1.0 if gd.lhg_speed == "design" else 0.0,
     }
     for k, v in vals.items():
         p[globals()[f"P_{k}"]] = v
@@ -282,8 +284,11 @@ def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist
                 vcx, vcy, vcz = guidance.bpg_s(rx, ry, rz, vx, vy, vz, phi, theta, psi, v_c,
                                                int(p[P_LOS]), int(p[P_AERO]))
             elif law == 1.0:
-                vcx, vcy, vcz, tgo = guidance.lhg_s(-rx, -ry, -rz, vtx, vty, vtz, v_c, p[P_LOS] == 0.0,
+                v_tri = max(v_c, p[P_SPEED]) if p[P_LHGSPD] == 1.0 else v_c
+                vcx, vcy, vcz, tgo = guidance.lhg_s(-rx, -ry, -rz, vtx, vty, vtz, v_tri, p[P_LOS] == 0.0,
                                                     int(p[P_NOROOT]))
+                if v_tri != v_c:  # the triangle's direction, flown at the current speed (Eq. 38)
+                    vcx, vcy, vcz = vcx * v_c / v_tri, vcy * v_c / v_tri, vcz * v_c / v_tri
                 ix, iy, iz = xt + vtx * tgo, yt + vty * tgo, zt + vtz * tgo
             else:
                 if S[i, S_NCTRL] == 0.0:

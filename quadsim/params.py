@@ -268,6 +268,7 @@ class GuidanceParams:
     speed_mps: float = 15.0  # m/s, the design v_C of "schedule" and "constant" (ours)
     accel_mps2: float = 10.0  # m/s^2, how fast "schedule" raises v_C from v_pe to speed_mps (ours)
     lhg_no_root: str = "pursuit"  # Eq. 37 without a real root: pursuit (fly the LOS) | clamp
+    lhg_speed: str = "design"  # v_C in Eq. 37: design (speed_mps, ours) | current (that of Eq. 38)
     startup: str = "velocity_ramp"  # Sec. 8 start: velocity_ramp (v_C 0 -> v_pe over t_e) | none
     v_pe_mps: float = PAPER_V_PE  # m/s, initial engagement speed (Sec. 8)
     t_e_s: float = PAPER_T_E  # s, time to reach v_pe (Sec. 8)
@@ -278,6 +279,7 @@ class GuidanceParams:
         _choice("guidance", "aero_angles", self.aero_angles, AERO_ANGLE_READINGS)
         _choice("guidance", "speed_mode", self.speed_mode, SPEED_MODES)
         _choice("guidance", "lhg_no_root", self.lhg_no_root, NO_ROOT_READINGS)
+        _choice("guidance", "lhg_speed", self.lhg_speed, ("current", "design"))
         _choice("guidance", "startup", self.startup, STARTUPS)
         _positive("guidance", pn_gain=self.pn_gain, speed_mps=self.speed_mps, v_pe_mps=self.v_pe_mps,
                   t_e_s=self.t_e_s, accel_mps2=self.accel_mps2)
