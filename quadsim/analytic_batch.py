@@ -48,7 +48,7 @@ import numpy as np
 from numba import njit, prange
 
 from quadsim import kernel
-from quadsim.batch import CHUNK, Driver, OnResult, error_record  # noqa: F401 - error_record re-exported
+from quadsim.batch import Driver, OnResult, error_record  # noqa: F401 - error_record re-exported
 from quadsim.config import Config
 from quadsim.kernel import (
     P_B,
@@ -266,22 +266,47 @@ def _advance_block(lo, hi, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, l
                                mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, False, logbuf)
 
 
+@njit(cache=True, error_model="numpy")
+def _advance_block_many(lo, hi, nmax, stop_on_end, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,
+                        NSUB, KMAX, WARN):
+    """Up to nmax periods of rows lo..hi-1; stops after a period in which one of them ended when
+    ``stop_on_end``, or when none is left. Returns the rows still RUNNING."""
+    n0 = 0
+    for i in range(lo, hi):
+        if S[i, S_STATUS] == RUNNING:
+            n0 += 1
+    left = n0
+    for _ in range(nmax):
+        if left == 0:
+            break
+        left = _advance_block(lo, hi, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX,
+                              WARN)
+        if stop_on_end and left < n0:
+            break
+    return left
+
+
 @njit(cache=True, parallel=True, nogil=True)
-def advance_parallel(nblk, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
-    """One control period of every RUNNING row: physics, then control_step, in nblk blocks on threads."""
+def advance_parallel(nmax, stop_on_end, nblk, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,
+                     NSUB, KMAX, WARN):
+    """Up to nmax control periods of every RUNNING row (physics, then control_step) in nblk blocks on
+    numba's threads, one launch for all of them: rows are independent, so each block runs its own
+    periods (and stops after one in which a run of it ended, when ``stop_on_end``: its slot can then
+    be refilled). Returns the rows still RUNNING."""
     n = P.shape[0]
     counts = np.zeros(nblk, dtype=np.int64)
     for b in prange(nblk):
-        counts[b] = _advance_block(b * n // nblk, (b + 1) * n // nblk, P, S, qpos, qvel, ctrl, mpos, mquat,
-                                   xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN)
+        counts[b] = _advance_block_many(b * n // nblk, (b + 1) * n // nblk, nmax, stop_on_end, P, S, qpos, qvel,
+                                        ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN)
     return counts.sum()
 
 
 @njit(cache=True, nogil=True)
-def advance_serial(P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
+def advance_serial(nmax, stop_on_end, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX,
+                   WARN):
     """advance_parallel on one thread."""
-    return _advance_block(0, P.shape[0], P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB,
-                          KMAX, WARN)
+    return _advance_block_many(0, P.shape[0], nmax, stop_on_end, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist,
+                               I, logbuf, H, NSUB, KMAX, WARN)
 
 
 # ---- backend ------------------------------------------------------------------------------------
@@ -316,12 +341,13 @@ class AnalyticPhysics:
 class AnalyticDriver(Driver):
     """The slot loop of :class:`quadsim.batch.Driver` with the physics fused into one kernel call."""
 
-    def __init__(self, nslots: int, chunk: int = CHUNK, nthread: int = 0) -> None:
+    def __init__(self, nslots: int, chunk: int | None = None, nthread: int = 0) -> None:
         super().__init__(AnalyticPhysics(nslots), nslots, chunk, nthread)
         if nthread > 1:
             import numba
 
             numba.set_num_threads(min(nthread, numba.config.NUMBA_NUM_THREADS))
+        self.nmax = max(1, self.ring.chunk // 4)
         self._pool = None
         if self.nblk > 1:  # the kernel runs (GIL released) on a helper thread while this one draws
             from concurrent.futures import ThreadPoolExecutor
@@ -329,18 +355,24 @@ class AnalyticDriver(Driver):
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="quadsim-analytic")
 
     def period(self) -> int:
-        """One control period, with the next disturbance top-ups drawn while the kernel runs.
+        """Control periods of every running slot, up to :attr:`nmax` in one kernel call.
 
-        Safe because a top-up only writes ring samples after those the kernel reads now: with a
-        margin of 4 steps every running slot's ring already covers this period's decision, and the
-        window of chunk + 1 samples never wraps onto it (``nch`` = chunk + 2). A row's step count read
-        while the kernel advances it is at most one step ahead, which only draws one more sample.
+        While runs are pending, a block of rows stops after a period in which one of its runs ended
+        (the slot is refilled before the next call); rows then differ in step count, which nothing
+        requires to be equal. Rings are topped up so that every running slot covers
+        ``nmax`` more steps before each call: on one thread just before it; with a pool, while the
+        kernel runs (the GIL is released), from the step counts read before the call, for the slots
+        that would otherwise cover fewer than ``2 nmax + 4`` steps. A top-up writes only samples
+        after those the call can read, and the window of chunk + 1 samples from the oldest one read
+        never wraps onto it (``nch`` = chunk + 2; ``nmax`` = chunk // 4).
         """
         if self._pool is None:
-            return super().period()
+            self._top_up(margin=self.nmax + 2)
+            return self.advance()
+        k = self.S[:, kernel.S_K].astype(np.int64)
         fut = self._pool.submit(self.advance)
         try:
-            self._top_up(margin=4)
+            self._top_up(margin=2 * self.nmax + 4, k=k)
         finally:
             n = fut.result()
         return n
@@ -365,12 +397,13 @@ class AnalyticDriver(Driver):
         ph = self.phys
         args = (self.P, self.S, ph.qpos, ph.qvel, ph.ctrl, ph.mocap_pos, ph.mocap_quat, ph.xfrc, self.ring.buf,
                 ph.I, self.logbuf, ph.h, self.nsub, self.kmax, ph.warn)
+        stop = not self.exhausted
         if self.nblk == 1:
-            return int(advance_serial(*args))
-        return int(advance_parallel(self.nblk, *args))
+            return int(advance_serial(self.nmax, stop, *args))
+        return int(advance_parallel(self.nmax, stop, self.nblk, *args))
 
 
-def run_analytic(cfgs: Sequence[Config], batch: int = 16384, *, nthread: int = 0, chunk: int = CHUNK,
+def run_analytic(cfgs: Sequence[Config], batch: int = 16384, *, nthread: int = 0, chunk: int | None = None,
                  on_result: OnResult | None = None) -> list[dict[str, Any]]:
     """Run configs on the analytic model, all in one batch of up to ``batch`` rows (P rows carry every
     vehicle parameter, so runs with different ``quad.*`` or ``sim.*`` share it); records in input order."""

@@ -60,7 +60,17 @@ if numba.config.THREADING_LAYER == "default":
 BACKENDS = ("engine", "analytic")
 IDLE = -1.0  # S_STATUS of a slot without a run (the kernel skips every row that is not RUNNING)
 FAILED = 99.0  # S_STATUS of a run MuJoCo reported as failed
-CHUNK = 128  # control steps a disturbance top-up covers
+CHUNK = 128  # control steps a disturbance top-up covers, at least (see ring_chunk)
+RING_BYTES = 1 << 27  # 128 MiB for all slots' disturbance rings
+
+
+def ring_chunk(nslots: int, chunk: int | None = None) -> int:
+    """Control steps per disturbance top-up: ``chunk`` if given, else as many as 128 MiB of rings
+    allow, between 32 and 512 (fewer, longer top-ups cost less Python per sample)."""
+    if chunk is not None:
+        return int(chunk)
+    return int(max(32, min(512, RING_BYTES // (max(1, nslots) * 6 * 8))))
+
 METRIC_KEYS = ("status", "t_final_s", "miss_m", "min_miss_m", "max_speed_mps", "max_rate_radps",
                "omega_min_radps", "omega_max_radps", "energy_j", "control_steps", "sim_steps", "wall_s")
 
@@ -238,19 +248,20 @@ class Driver:
     gets its result recorded and the next pending run loaded (whose first decision is made at once).
     """
 
-    def __init__(self, phys: Any, nslots: int, chunk: int = CHUNK, nthread: int = 0) -> None:
+    def __init__(self, phys: Any, nslots: int, chunk: int | None = None, nthread: int = 0) -> None:
         self.phys = phys
         self.n = nslots
         self.P = np.zeros((nslots, kernel.NP))
         self.S = kernel.initial_state(nslots)
         self.S[:, kernel.S_STATUS] = IDLE
-        self.ring = DisturbanceRing(nslots, chunk)
+        self.ring = DisturbanceRing(nslots, ring_chunk(nslots, chunk))
         self.kmax = np.zeros(nslots, dtype=np.int64)
         self.nsub = np.ones(nslots, dtype=np.int64)
         self.job: list[tuple[int, float] | None] = [None] * nslots  # (run index, start time)
         self.logbuf = np.zeros((1, 1, kernel.NCOL))
         self.nblk = 1 if nthread == 1 or nslots < 64 else 4 * max(1, _numba_threads())
         self.live = 0
+        self.exhausted = False  # no run is left to load
 
     # -- arrays the kernel reads and writes
     def _arrays(self) -> tuple:
@@ -288,6 +299,7 @@ class Driver:
                     loaded.append(slot)
                     break
                 else:
+                    self.exhausted = True
                     self.job[slot] = None
                     self.S[slot, kernel.S_STATUS] = IDLE
                     self.ring.release(slot)
@@ -332,11 +344,12 @@ class Driver:
         if over.any():
             S[over, kernel.S_STATUS] = kernel.TIMEOUT
 
-    def _top_up(self, margin: int = 2) -> None:
-        """Draw the next chunk of disturbance samples for the running slots whose ring covers fewer
-        than ``margin`` more control steps."""
+    def _top_up(self, margin: int = 2, k: np.ndarray | None = None) -> None:
+        """Draw the next chunk of disturbance samples for the running slots whose ring covers at most
+        ``margin`` more control steps past their step counts k (default: the current ones)."""
         S = self.S
-        k = S[:, kernel.S_K].astype(np.int64)
+        if k is None:
+            k = S[:, kernel.S_K].astype(np.int64)
         due = np.flatnonzero((S[:, kernel.S_STATUS] == kernel.RUNNING) & (self.ring.covered - k <= margin))
         for slot in due.tolist():
             self.ring.top_up(slot, int(k[slot]))
@@ -387,7 +400,7 @@ def _as_config(c: Config | dict[str, Any]) -> Config:
     return c if isinstance(c, Config) else config.build(c)
 
 
-def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, chunk: int = CHUNK,
+def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, chunk: int | None = None,
                on_result: OnResult | None = None) -> list[dict[str, Any]]:
     """Run configs on the engine, one Batch of up to ``batch`` slots per :func:`model_key` group.
 
@@ -422,7 +435,7 @@ def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, c
 
 
 def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", batch: int = 1024, *,
-             nthread: int = 0, chunk: int = CHUNK, on_result: OnResult | None = None
+             nthread: int = 0, chunk: int | None = None, on_result: OnResult | None = None
              ) -> list[dict[str, Any]]:
     """Fly many engagements, batched; one metrics dict per config, in order.
 
@@ -434,7 +447,7 @@ def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", b
         (the exact Newton-Euler model, :mod:`quadsim.analytic_batch`).
     batch : slots stepped together (a Batch's nsim; the analytic backend's N).
     nthread : threads (0: all CPUs).
-    chunk : control steps covered by each disturbance top-up.
+    chunk : control steps covered by each disturbance top-up (default :func:`ring_chunk`).
     on_result : called as ``on_result(index, record)`` when each run ends.
 
     Returns
@@ -477,4 +490,4 @@ def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", b
 
 
 __all__ = ["BACKENDS", "CHUNK", "DisturbanceRing", "Driver", "EnginePhysics", "error_record", "model_key",
-           "run_engine", "run_many"]
+           "ring_chunk", "run_engine", "run_many"]

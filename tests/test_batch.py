@@ -55,7 +55,7 @@ def test_mixed_runs_cover_what_they_claim(singles) -> None:
     assert len({batch.model_key(c) for c in MIXED}) == 3  # Table 1's vehicle, m = 2.2 kg, two substeps
 
 
-@pytest.mark.parametrize("slots, chunk", [(3, 5), (64, batch.CHUNK)], ids=["refill-ringwrap", "one-batch"])
+@pytest.mark.parametrize("slots, chunk", [(3, 5), (64, None)], ids=["refill-ringwrap", "one-batch"])
 def test_batched_engine_equals_single_runs_bitwise(singles, slots, chunk) -> None:
     # 3 slots for 12 runs: slots are refilled many times; a 5-step top-up makes every ring wrap.
     many = batch.run_many(MIXED, "engine", batch=slots, chunk=chunk)
