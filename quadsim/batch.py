@@ -44,16 +44,16 @@ from typing import Any
 import mujoco
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from quadsim import config, disturbance, engine, kernel
 from quadsim.config import Config
 from quadsim.sim import metrics_from_state
 
-# numba's parallel kernels here run between MuJoCo's batch steps, on cores that the Batch's threads
-# and often other processes share. OpenMP's spinning barriers then collapse: the analytic kernel ran
-# 10x slower than on one thread with a busy second core, where the workqueue layer (threads that
-# sleep when idle) kept its speed. Chosen only if nothing picked a layer before.
+# The analytic backend's parallel kernel shares the cores with whatever else runs (MuJoCo's batch
+# threads, other processes). OpenMP's spinning barriers then collapse: the kernel ran 10x slower than
+# on one thread while the second core was busy, where numba's workqueue layer (threads that sleep
+# when idle) kept its speed. Chosen only if nothing picked a layer before.
 if numba.config.THREADING_LAYER == "default":
     numba.config.THREADING_LAYER = "workqueue"
 
@@ -169,20 +169,6 @@ def control_rows(rows, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbu
     return n
 
 
-@njit(cache=True, parallel=True)
-def control_blocks(nblk, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf):
-    """kernel.control_step over all rows, split into nblk contiguous blocks run on numba's threads."""
-    n = P.shape[0]
-    counts = np.zeros(nblk, dtype=np.int64)
-    for b in prange(nblk):
-        lo = b * n // nblk
-        hi = (b + 1) * n // nblk
-        counts[b] = kernel.control_step(P[lo:hi], S[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi],
-                                        mpos[lo:hi], mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, False,
-                                        logbuf)
-    return counts.sum()
-
-
 # ---- physics back ends ---------------------------------------------------------------------------
 class EnginePhysics:
     """One model group's ``mujoco.batch.Batch`` and its live state arrays, in engine layout.
@@ -270,9 +256,8 @@ class Driver:
                 self.ring.buf, ph.I, self.logbuf)
 
     def control_all(self) -> int:
-        if self.nblk == 1:
-            return kernel.control_step(*self._arrays()[:-1], False, self.logbuf)
-        return int(control_blocks(self.nblk, *self._arrays()))
+        """kernel.control_step over every slot (the engine's; the analytic driver fuses it)."""
+        return kernel.control_step(*self._arrays()[:-1], False, self.logbuf)
 
     # -- loading
     def _prepare(self, slot: int, cfg: Config) -> None:
@@ -429,7 +414,9 @@ def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, c
             for i in members:
                 done(i, error_record(msg, time.perf_counter() - t0))
             continue
-        drv = Driver(phys, nslots, chunk, nthread=phys.nthread)
+        # the kernel on one thread: between Batch steps numba's threads only contend with MuJoCo's
+        # (measured at N = 1024: 0.45 us per row on one thread, 1.1 us on two)
+        drv = Driver(phys, nslots, chunk, nthread=1)
         drv.run(iter([(i, cfgs[i]) for i in members]), done)
     return out  # type: ignore[return-value]
 

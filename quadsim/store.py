@@ -17,6 +17,7 @@ model give close but not identical numbers, and a run id names a config, not a b
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import sqlite3
@@ -60,13 +61,23 @@ def run_id(flat: dict[str, Any]) -> str:
     return hashlib.sha256(canonical_json(flat).encode()).hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=1)
 def versions() -> tuple[str, str]:
-    """(quadsim version, MuJoCo version) recorded with every run."""
+    """(quadsim version, MuJoCo version) recorded with every run.
+
+    The quadsim version carries a hash of its source files (``0.1.0+src.1a2b3c4d5e6f``): results
+    change with the code, and the release number alone does not.
+    """
     import mujoco
 
     import quadsim
 
-    return quadsim.__version__, mujoco.__version__
+    v = quadsim.__version__
+    try:
+        from quadsim._cache import source_hash
+    except ImportError:  # pragma: no cover - the hash helper ships with the package
+        return v, mujoco.__version__
+    return f"{v}+src.{source_hash()}", mujoco.__version__
 
 
 class Store:
@@ -132,6 +143,15 @@ class Store:
     # ---- runs
     def done_ids(self) -> set[str]:
         return {r[0] for r in self.conn.execute("SELECT run_id FROM runs")}
+
+    def versions_of(self, ids: Iterable[str]) -> dict[str, int]:
+        """{quadsim version: runs} among the stored runs with these ids."""
+        want = set(ids)
+        out: dict[str, int] = {}
+        for rid, v in self.conn.execute("SELECT run_id, quadsim_version FROM runs"):
+            if rid in want:
+                out[v] = out.get(v, 0) + 1
+        return out
 
     def count(self) -> int:
         return int(self.conn.execute("SELECT count(*) FROM runs").fetchone()[0])

@@ -41,7 +41,7 @@ import numpy as np
 from quadsim import config
 from quadsim.batch import BACKENDS, run_many
 from quadsim.config import ConfigError
-from quadsim.store import Store, run_id
+from quadsim.store import Store, run_id, versions
 
 SPEC_KEYS = ("base", "grid", "seeds")
 EXPORT_METRICS = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j", "miss_m", "max_rate_radps",
@@ -183,6 +183,7 @@ class SweepReport:
     ran: int  # run now
     errors: int  # of those, error records
     wall_s: float
+    other_versions: dict[str, int] = field(default_factory=dict)  # stored runs made by other code
 
 
 def _chunks(runs: Sequence[Run], size: int) -> list[list[Run]]:
@@ -236,6 +237,9 @@ def run_sweep(runs: Sequence[Run], store_path: str | Path, *, backend: str = "en
         done = st.done_ids()
         todo = [r for r in runs if r.run_id not in done]
         report = SweepReport(total=len(runs), stored_before=len(runs) - len(todo), ran=0, errors=0, wall_s=0.0)
+        if report.stored_before:
+            mine = versions()[0]
+            report.other_versions = {v: n for v, n in st.versions_of(r.run_id for r in runs).items() if v != mine}
         bar = _progress(len(todo), progress)
 
         def write(rows: list[tuple[Run, dict[str, Any]]], tick: bool = True) -> None:

@@ -63,7 +63,9 @@ def test_stored_rows_keep_config_versions_and_metrics(swept) -> None:
     for r in runs:
         row = rows[r.run_id]
         assert row["config"] == r.flat and row["seed"] == r.seed and row["grid"] == r.grid
-        assert (row["quadsim_version"], row["mujoco_version"]) == (quadsim.__version__, mujoco.__version__)
+        assert (row["quadsim_version"], row["mujoco_version"]) == store.versions()
+        assert row["quadsim_version"].startswith(quadsim.__version__ + "+src.")
+        assert row["mujoco_version"] == mujoco.__version__
         assert row["backend"] == "engine" and row["status"] in ("captured", "timeout")
 
 

@@ -279,3 +279,16 @@ def test_unreachable_scheduler_exits_2(local, capsys) -> None:
         rc = cli.main(["sweep", str(spec_path), "--store", fresh, "--scheduler", "tcp://127.0.0.1:9"])
     assert rc == 2
     assert "--scheduler" in capsys.readouterr().err
+
+
+def test_resume_over_runs_of_other_code_says_so(tmp_path, capsys) -> None:
+    spec = _write(tmp_path, 'seeds = 2\n[base]\n"platform.path" = "static"\n"sim.t_max_s" = 0.05\n')
+    store = tmp_path / "v.sqlite"
+    assert cli.main(["sweep", str(spec), "--store", str(store)]) == 0
+    with sqlite3.connect(store) as con:
+        con.execute("UPDATE runs SET quadsim_version = '0.0.1+src.000000000000' WHERE seed = 1")
+    capsys.readouterr()
+    assert cli.main(["sweep", str(spec), "--store", str(store)]) == 0
+    err = capsys.readouterr().err
+    assert "1 stored runs of this spec were made by other quadsim code (0.0.1+src.000000000000)" in err
+    assert "0 run (0 errors)" in err

@@ -56,6 +56,11 @@ def _sweep(args: argparse.Namespace) -> int:
     batch = args.batch or (16384 if args.backend == "analytic" else 1024)
     rep = sweep.run_sweep(runs, args.store, backend=args.backend, grid_keys=keys, workers=args.workers,
                           batch=batch, scheduler=args.scheduler, chunk=args.chunk)
+    if rep.other_versions:
+        n = sum(rep.other_versions.values())
+        sys.stderr.write(f"quadsim sweep: note: {n} stored runs of this spec were made by other quadsim code "
+                         f"({', '.join(sorted(rep.other_versions))}); they are kept, not rerun (use a new --store "
+                         f"to rerun them)\n")
     rate = rep.ran / rep.wall_s if rep.wall_s > 0 else 0.0
     sys.stderr.write(f"quadsim sweep: {rep.total} runs, {rep.stored_before} already stored, {rep.ran} run "
                      f"({rep.errors} errors) in {rep.wall_s:.1f} s ({rate:.1f} runs/s) -> {args.store}\n")
