@@ -22,6 +22,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "guidance.aero_angles": "actual",
         "guidance.speed_mode": "measured",
         "guidance.lhg_no_root": "clamp",
+        "guidance.lhg_speed": "current",
         "control.gravity_ff": False,
         "control.thrust": "norm",
         "control.feedforward": "difference",
@@ -29,9 +30,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "control.limits": "state",
         "control.tilt_max_deg": 90.0,
     },
-    # scripts/fit_table2.py: the greedy search from "coherent" ends here (score 0.232 against 0.322
+    # scripts/fit_table2.py: the greedy search from "coherent" ends here (score 0.232 against 0.333
     # for coherent); the search from "paper-literal" never leaves score 1.0 (no run captured).
     "paper-best-fit": {
+        "guidance.lhg_speed": "current",
         "control.limits": "state",
     },
 }

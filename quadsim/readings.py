@@ -36,6 +36,8 @@ AMBIGUITIES: tuple[Ambiguity, ...] = (
               "alpha, beta from no attitude, the measured one or the commanded one"),
     Ambiguity("guidance.speed_mode", ("schedule", "constant", "measured"), "Eqs. 37-38, Sec. 8",
               "v_C after the ramp: a speed schedule, a constant, or the measured speed (algebraic loop)"),
+    Ambiguity("guidance.lhg_speed", ("design", "current"), "Eqs. 37-38",
+              "the speed the collision triangle is built with: the design speed, or Eq. 38's current v_C"),
     Ambiguity("guidance.lhg_no_root", ("pursuit", "clamp"), "Eq. 37",
               "no real root while v_C < v_T: fly the LOS, or clamp the discriminant"),
     Ambiguity("control.feedforward", ("velocity", "none", "difference"), "Eqs. 40, 46",
@@ -133,7 +135,7 @@ def _cell(r: dict[str, Any]) -> str:
     return f"{r['t_final_s']:.2f} / {r['max_speed_mps']:.1f}"
 
 
-def markdown_table(evals: list[dict[str, Any]], base: dict[str, Any]) -> str:
+def markdown_table(evals: list[dict[str, Any]], base: dict[str, Any], labels: list[str] | None = None) -> str:
     """One row per evaluated Table 2: the switch changed from ``base``, the score, t_F / v_max per conf."""
     head = ("| change from the base | score | " + " | ".join(
         f"{law} {v}" for v in (10, 20, 30) for law in ("BPG", "LHG")) + " |")
@@ -141,9 +143,11 @@ def markdown_table(evals: list[dict[str, Any]], base: dict[str, Any]) -> str:
     paper = " | ".join(f"{PAPER_TABLE2[(v, law)][0]:.2f} / {PAPER_TABLE2[(v, law)][1]:.1f}"
                        for v in (10, 20, 30) for law in ("BPG", "LHG"))
     lines.append(f"| **paper (Table 2)** | 0 | {paper} |")
-    for e in evals:
+    for n, e in enumerate(evals):
         diff = {k: v for k, v in e["overrides"].items() if base.get(k, "__unset__") != v}
         label = ", ".join(f"`{k} = {json.dumps(v)}`" for k, v in diff.items()) or "**base**"
+        if labels:
+            label = labels[n]
         by = {(r["speed_kmh"], r["law"]): r for r in e["rows"]}
         cells = " | ".join(_cell(by[(v, law)]) for v in (10, 20, 30) for law in ("BPG", "LHG"))
         lines.append(f"| {label} | {e['score']:.3f} | {cells} |")
