@@ -347,7 +347,9 @@ class AnalyticDriver(Driver):
             import numba
 
             numba.set_num_threads(min(nthread, numba.config.NUMBA_NUM_THREADS))
-        self.nmax = max(1, self.ring.chunk // 4)
+        self.nmax = max(1, self.ring.chunk // 8)
+        if self.nblk > 1:  # blocks of <= 512 rows: a block's periods then run from cache
+            self.nblk = max(self.nblk, nslots // 512)
         self._pool = None
         if self.nblk > 1:  # the kernel runs (GIL released) on a helper thread while this one draws
             from concurrent.futures import ThreadPoolExecutor
@@ -364,7 +366,7 @@ class AnalyticDriver(Driver):
         kernel runs (the GIL is released), from the step counts read before the call, for the slots
         that would otherwise cover fewer than ``2 nmax + 4`` steps. A top-up writes only samples
         after those the call can read, and the window of chunk + 1 samples from the oldest one read
-        never wraps onto it (``nch`` = chunk + 2; ``nmax`` = chunk // 4).
+        never wraps onto it (``nch`` = chunk + 2; ``nmax`` = chunk // 8).
         """
         if self._pool is None:
             self._top_up(margin=self.nmax + 2)

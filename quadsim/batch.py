@@ -61,11 +61,11 @@ BACKENDS = ("engine", "analytic")
 IDLE = -1.0  # S_STATUS of a slot without a run (the kernel skips every row that is not RUNNING)
 FAILED = 99.0  # S_STATUS of a run MuJoCo reported as failed
 CHUNK = 128  # control steps a disturbance top-up covers, at least (see ring_chunk)
-RING_BYTES = 1 << 27  # 128 MiB for all slots' disturbance rings
+RING_BYTES = 1 << 28  # 256 MiB for all slots' disturbance rings
 
 
 def ring_chunk(nslots: int, chunk: int | None = None) -> int:
-    """Control steps per disturbance top-up: ``chunk`` if given, else as many as 128 MiB of rings
+    """Control steps per disturbance top-up: ``chunk`` if given, else as many as 256 MiB of rings
     allow, between 32 and 512 (fewer, longer top-ups cost less Python per sample)."""
     if chunk is not None:
         return int(chunk)
@@ -118,7 +118,6 @@ class DisturbanceRing:
     def load(self, slot: int, cfg: Config) -> None:
         """Start the stream of cfg's run in slot (seed ``sim.seed``) and cover its first chunk."""
         dp = cfg.disturbance
-        self.buf[slot] = 0.0
         self._dp[slot] = dp
         self._hold[slot] = disturbance.hold_steps(dp, cfg.sim.control_dt_s)
         self._drawn[slot] = 0
@@ -127,6 +126,7 @@ class DisturbanceRing:
             self.covered[slot] = 0
             self.top_up(slot, 0)
         else:  # zeros, as disturbance.draw gives; nothing is ever drawn
+            self.buf[slot] = 0.0  # (a drawn stream overwrites every sample it covers before it is read)
             self._rng[slot] = None
             self.covered[slot] = np.iinfo(np.int64).max // 4
 

@@ -13,7 +13,9 @@ Figures (physics steps per wall second unless noted):
 - ``bare_batch_steps_per_s``: ``mujoco.batch.Batch.step()`` of N = 1024 simulations of the scene.
 - ``batch_steps_per_s``: the full closed loop on that Batch (``batch.run_many``, N = 1024 runs of the
   default config with seeds 0..N-1, shortened to ``sim.t_max_s``), sim steps / wall of the call.
-- ``analytic_batch_steps_per_s``: the same on the analytic backend with N = 16384 runs.
+- ``analytic_batch_steps_per_s``: the same on the analytic backend with N = 16384 runs (loading the
+  runs, their Generators and disturbance draws included); ``analytic_kernel_steps_per_s`` its fused
+  physics + control kernel alone over the 16384 rows, the steady state without Python.
 - ``table2_wall_s``: ``quadsim.table2.run_table2()`` (six runs in this process) after a warm-up.
 
 Bare and closed-loop figures are measured in alternating rounds and the medians kept, so load from
@@ -95,6 +97,25 @@ def closed_loop(backend: str, n: int, t_max: float) -> tuple[float, float]:
     if bad:
         raise RuntimeError(f"{len(bad)} runs failed in the benchmark: {bad[0]['error']}")
     return sum(r["sim_steps"] for r in out) / wall, wall
+
+
+def analytic_kernel(n: int, periods: int) -> float:
+    """Steady-state steps/s of the analytic backend's fused kernel alone (physics + control_step of
+    n running rows, no loading, no disturbance top-ups, no Python between periods)."""
+    from quadsim import analytic_batch as ab
+    from quadsim import config
+
+    cfgs = [config.build({"sim.seed": i}) for i in range(n)]
+    drv = ab.AnalyticDriver(n)
+    drv.fill(range(n), iter(enumerate(cfgs)), lambda i, rec: None)
+    ph = drv.phys
+    args = (drv.P, drv.S, ph.qpos, ph.qvel, ph.ctrl, ph.mocap_pos, ph.mocap_quat, ph.xfrc, drv.ring.buf, ph.I,
+            drv.logbuf, ph.h, drv.nsub, drv.kmax, ph.warn)
+    k = min(periods, drv.nmax)  # within the disturbance samples the rings hold
+    ab.advance_parallel(1, False, drv.nblk, *args)
+    t0 = time.perf_counter()
+    ab.advance_parallel(k, False, drv.nblk, *args)
+    return n * k / (time.perf_counter() - t0)
 
 
 def table2_wall(repeats: int) -> float:
@@ -184,10 +205,11 @@ def main(argv: list[str] | None = None) -> int:
         bc.append(closed_loop("engine", n_b, t_b)[0])
     log(f"bare Batch.step {statistics.median(bb):.0f}/s, closed loop {statistics.median(bc):.0f}/s")
 
-    n_a, t_a = 16384, (0.2 if q else 1.0)
+    n_a, t_a = 16384, (0.3 if q else 2.0)
     closed_loop("analytic", 256, 0.05)
     ana = [closed_loop("analytic", n_a, t_a) for _ in range(1 if q else 2)]
-    log(f"analytic {statistics.median(a for a, _ in ana):.0f}/s")
+    kern = analytic_kernel(n_a, 40)
+    log(f"analytic {statistics.median(a for a, _ in ana):.0f}/s, its kernel alone {kern:.0f}/s")
 
     t2 = table2_wall(1 if q else 3)
     log(f"table2 {t2:.3f} s")
@@ -203,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         "analytic_batch_steps_per_s": statistics.median(a for a, _ in ana),
         "analytic_n": n_a, "analytic_t_max_s": t_a,
         "analytic_wall_s": statistics.median(w for _, w in ana),
+        "analytic_kernel_steps_per_s": kern,
         "table2_wall_s": t2,
     }
     res["single_over_bare"] = res["single_steps_per_s"] / res["bare_mj_step_per_s"]
