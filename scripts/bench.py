@@ -177,7 +177,7 @@ def hardware() -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--quick", action="store_true", help="shorter measurements (about 20 s)")
+    ap.add_argument("--quick", action="store_true", help="one round of shorter measurements (about 10 s, rougher)")
     ap.add_argument("--skip-extras", action="store_true", help="leave out bench_engine and bench_render")
     args = ap.parse_args(argv)
     q = args.quick
