@@ -430,4 +430,4 @@ def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist
 
 def log_rows_needed(cfg: Config) -> int:
     """Rows of a full log: one per control step from t = 0 to t_max inclusive."""
-    return int(math.floor(cfg.sim.t_max_s / cfg.sim.control_dt_s + 1e-9)) + 1
+    return int(math.ceil(cfg.sim.t_max_s / cfg.sim.control_dt_s - 1e-9)) + 1
