@@ -50,7 +50,7 @@ def attitude_from_thrust_s(ux: float, uy: float, uz: float, psi_d: float, tilt_m
     n = math.sqrt(ux * ux + uy * uy + uz * uz)
     if n < 1e-12:
         return 0.0, 0.0, 0.0
-    c, s = math.cos(psi_d), math.sin(psi_d)
+    c, s = (1.0, 0.0) if psi_d == 0.0 else (math.cos(psi_d), math.sin(psi_d))
     a1 = c * ux + s * uy  # s(theta) c(phi) u_F
     a2 = s * ux - c * uy  # s(phi) u_F
     phi = math.asin(max(-1.0, min(1.0, a2 / n)))
@@ -91,8 +91,16 @@ def torque_exact_s(ax: float, ay: float, az: float, phi: float, theta: float,
     omega_dot = E(eta) eta_ddot + E_dot eta_dot (3-2-1 kinematics), then
     tau = J omega_dot + omega x (J omega + h e_z) + c omega, with h the rotors' angular momentum (N m s).
     """
-    sph, cph = math.sin(phi), math.cos(phi)
-    sth, cth_ = math.sin(theta), math.cos(theta)
+    return torque_exact_sc_s(ax, ay, az, math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta),
+                             dphi, dth, dpsi, p, q, r, h, jx, jy, jz, cphi, cth, cpsi)
+
+
+@njit(cache=True, inline="always")
+def torque_exact_sc_s(ax: float, ay: float, az: float, sph: float, cph: float, sth: float, cth_: float,
+                      dphi: float, dth: float, dpsi: float, p: float, q: float, r: float, h: float,
+                      jx: float, jy: float, jz: float, cphi: float, cth: float, cpsi: float
+                      ) -> tuple[float, float, float]:
+    """:func:`torque_exact_s` from the sines and cosines of phi and theta."""
     pd = ax - az * sth - dpsi * dth * cth_
     qd = (ay * cph - dth * dphi * sph + az * cth_ * sph - dpsi * dth * sth * sph
           + dpsi * dphi * cth_ * cph)

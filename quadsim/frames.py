@@ -34,6 +34,43 @@ def euler321_from_quat_s(w: float, x: float, y: float, z: float) -> tuple[float,
 
 
 @njit(cache=True, inline="always")
+def euler321_sc_from_quat_s(w: float, x: float, y: float, z: float
+                            ) -> tuple[float, float, float, float, float, float, float]:
+    """(phi, theta, psi, sin phi, cos phi, sin theta, cos theta) of a unit quaternion (3-2-1).
+
+    The sines and cosines come from the rotation matrix (R31 = -s(theta), R32 = c(theta) s(phi),
+    R33 = c(theta) c(phi)), not from trigonometric calls: the compiled loop needs them every step.
+    """
+    r31 = 2.0 * (x * z - w * y)
+    r32 = 2.0 * (w * x + y * z)
+    r33 = 1.0 - 2.0 * (x * x + y * y)
+    sth = -r31
+    if sth > 1.0:
+        sth = 1.0
+    elif sth < -1.0:
+        sth = -1.0
+    cth = math.sqrt(r32 * r32 + r33 * r33)
+    phi = math.atan2(r32, r33)
+    theta = math.asin(sth)
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    if cth > 1e-12:
+        sph, cph = r32 / cth, r33 / cth
+    else:
+        sph, cph = math.sin(phi), math.cos(phi)
+    return phi, theta, psi, sph, cph, sth, cth
+
+
+@njit(cache=True, inline="always")
+def euler_rates_sc_s(sphi: float, cphi: float, cth: float, sth: float, p: float, q: float, r: float
+                     ) -> tuple[float, float, float]:
+    """:func:`euler_rates_s` from the sines and cosines of phi and theta."""
+    if abs(cth) < 1e-9:
+        cth = 1e-9 if cth >= 0 else -1e-9
+    a = q * sphi + r * cphi
+    return (p + a * sth / cth, q * cphi - r * sphi, a / cth)
+
+
+@njit(cache=True, inline="always")
 def quat_from_euler321_s(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
     """Unit quaternion [w, x, y, z] of 3-2-1 Euler angles (rad)."""
     cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
@@ -46,12 +83,7 @@ def quat_from_euler321_s(phi: float, theta: float, psi: float) -> tuple[float, f
 @njit(cache=True, inline="always")
 def euler_rates_s(phi: float, theta: float, p: float, q: float, r: float) -> tuple[float, float, float]:
     """Euler angle rates (phi_dot, theta_dot, psi_dot) from body rates (p, q, r), rad/s (3-2-1)."""
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    cth = math.cos(theta)
-    if abs(cth) < 1e-9:
-        cth = 1e-9 if cth >= 0 else -1e-9
-    tth = math.sin(theta) / cth
-    return (p + (q * sphi + r * cphi) * tth, q * cphi - r * sphi, (q * sphi + r * cphi) / cth)
+    return euler_rates_sc_s(math.sin(phi), math.cos(phi), math.cos(theta), math.sin(theta), p, q, r)
 
 
 @njit(cache=True, inline="always")

@@ -80,6 +80,12 @@ def bpg_s(rx: float, ry: float, rz: float, vx: float, vy: float, vz: float,
 
     r = T - C (m); (vx, vy, vz) the measured velocity (m/s); (phi, theta, psi) the measured attitude.
     """
+    if los == 0 and aero == 0:
+        # coherent LOS, no alpha/beta: Eqs. 25-26 and 38 reduce to v_C along r / |r| (no trig)
+        n = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if n == 0.0:
+            return 0.0, 0.0, 0.0
+        return v_c * rx / n, v_c * ry / n, v_c * rz / n
     psi_c, theta_c = los_angles_s(rx, ry, rz, los)
     eta, gamma = psi_c, theta_c
     if aero != 0:
@@ -135,6 +141,13 @@ def lhg_s(dx: float, dy: float, dz: float, vtx: float, vty: float, vtz: float, v
     dt = lhg_time_to_go_s(dx, dy, dz, vtx, vty, vtz, v_c, no_root)
     ax = vtx * dt - dx
     ay = vty * dt - dy
+    if quadrant:
+        # with atan2, Eqs. 32-33 and 38 are v_C along the vector to the predicted intercept point
+        az = vtz * dt - dz
+        n = math.sqrt(ax * ax + ay * ay + az * az)
+        if n == 0.0:
+            return 0.0, 0.0, 0.0, dt
+        return v_c * ax / n, v_c * ay / n, v_c * az / n, dt
     eta = _atan_ratio(ay, ax, quadrant)  # Eq. 32
     den = ax * math.cos(eta) + ay * math.sin(eta)
     gamma = _atan_ratio(dz - vtz * dt, den, quadrant)  # Eq. 33

@@ -269,7 +269,7 @@ def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist
                 status = CAPTURED
             elif t >= p[P_TMAX] - 1e-9 * dt:
                 status = TIMEOUT
-        phi, theta, psi = frames.euler321_from_quat_s(qw, qx, qy, qz)
+        phi, theta, psi, sphi, cphi, sth, cth = frames.euler321_sc_from_quat_s(qw, qx, qy, qz)
 
         vcx = vcy = vcz = math.nan
         ix = iy = iz = math.nan
@@ -321,7 +321,7 @@ def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist
             if p[P_THRUST] == 0.0:
                 u_f = unorm
             else:
-                den = math.cos(phi) * math.cos(theta)
+                den = cphi * cth
                 u_f = upz / den if abs(den) > 1e-3 else upz / math.copysign(1e-3, den)
             thrust = m * u_f
 
@@ -339,7 +339,7 @@ def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist
             if p[P_ATT] == 1.0:
                 ephi_r, eth_r, epsi_r = wp, wq, wr  # the paper: Euler rates taken as body rates
             else:
-                ephi_r, eth_r, epsi_r = frames.euler_rates_s(phi, theta, wp, wq, wr)
+                ephi_r, eth_r, epsi_r = frames.euler_rates_sc_s(sphi, cphi, cth, sth, wp, wq, wr)
             # PD of Eq. 46 written as K_sd (rate_d - rate), rate_d = (K_sp / K_sd) e_s + x_sd_dot, so
             # that the 5 rad/s limit can act on the commanded rate ("command" reading).
             kp, kd = p[P_KSP], p[P_KSD]
@@ -366,8 +366,8 @@ def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist
                                                 p[P_CPHI], p[P_CTH], p[P_CPSI])
             else:
                 h = jv * (p[P_SP1] * om[0] + p[P_SP2] * om[1] + p[P_SP3] * om[2] + p[P_SP4] * om[3])
-                tx, ty, tz = ctl.torque_exact_s(ax, ay, az, phi, theta, ephi_r, eth_r, epsi_r, wp, wq, wr, h,
-                                                jx, jy, jz, p[P_CPHI], p[P_CTH], p[P_CPSI])
+                tx, ty, tz = ctl.torque_exact_sc_s(ax, ay, az, sphi, cphi, sth, cth, ephi_r, eth_r, epsi_r,
+                                                   wp, wq, wr, h, jx, jy, jz, p[P_CPHI], p[P_CTH], p[P_CPSI])
 
             # ---- mixer, Eqs. 13-16 inverted -----------------------------------------------------
             w = mixer.invert_s(thrust, tx, ty, tz, p[P_B], p[P_DRAG], p[P_L])
