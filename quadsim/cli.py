@@ -29,6 +29,21 @@ class _Parser(argparse.ArgumentParser):
 
 
 
+def load_trajectory(path: str):  # noqa: ANN201 - quadsim.log.Trajectory
+    """A trajectory CSV named on the command line; UserError (exit 2) when missing or not one."""
+    from quadsim.log import load_csv
+
+    try:
+        traj = load_csv(path)
+    except FileNotFoundError:
+        raise UserError(f"--from {path!r}: no such file") from None
+    except ValueError as e:
+        raise UserError(f"--from {path!r}: {e}") from None
+    if len(traj) == 0:
+        raise UserError(f"--from {path!r}: the trajectory has no rows")
+    return traj
+
+
 def add_config_args(p: argparse.ArgumentParser) -> None:
     """The --config/--preset/--set options shared by every command that builds a Config."""
     p.add_argument("--config", metavar="FILE.toml", help="TOML file of config values")

@@ -158,16 +158,20 @@ def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
-    """Dotted overrides from a TOML file; ConfigError for a missing or malformed file or key."""
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """A TOML file's tables; ConfigError naming ``what`` and the path when missing or malformed."""
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
+        return tomllib.loads(p.read_text())
     except FileNotFoundError:
-        raise ConfigError(f"--config {str(p)!r}: no such file") from None
+        raise ConfigError(f"{what} {str(p)!r}: no such file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise ConfigError(f"--config {str(p)!r}: not valid TOML ({e})") from None
-    flat = flatten(data)
+        raise ConfigError(f"{what} {str(p)!r}: not valid TOML ({e})") from None
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Dotted overrides from a TOML file; ConfigError for a missing or malformed file or key."""
+    flat = flatten(read_toml(path, "--config"))
     for k in flat:
         check_key(k)
     return flat

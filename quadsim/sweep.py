@@ -30,7 +30,6 @@ import logging
 import math
 import sys
 import time
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -73,14 +72,7 @@ class Run:
 # ---- specs --------------------------------------------------------------------------------------
 def load_spec(path: str | Path) -> Spec:
     """Read a spec file; ConfigError (one line) for a missing, malformed or invalid spec."""
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"spec {str(p)!r}: no such file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise ConfigError(f"spec {str(p)!r}: not valid TOML ({e})") from None
-    return parse_spec(data, str(p))
+    return parse_spec(config.read_toml(path, "spec"), str(Path(path)))
 
 
 def parse_spec(data: dict[str, Any], source: str = "<spec>") -> Spec:

@@ -34,14 +34,9 @@ def _plot(args: argparse.Namespace) -> int:
         raise UserError(f"--prefix {args.prefix!r}: must not contain a path separator")
     cfg = config.resolve(args.config, args.preset, args.sets)
     if args.from_csv:
-        from quadsim.log import load_csv
+        from quadsim.cli import load_trajectory
 
-        try:
-            traj = load_csv(args.from_csv)
-        except FileNotFoundError:
-            raise UserError(f"--from {args.from_csv!r}: no such file") from None
-        except ValueError as e:
-            raise UserError(f"--from {args.from_csv!r}: {e}") from None
+        traj = load_trajectory(args.from_csv)
         label = args.from_csv
     else:
         from quadsim import sim

@@ -69,16 +69,9 @@ def _render(args: argparse.Namespace) -> int:
     cfg = config.resolve(args.config, args.preset, args.sets)
     traj = None
     if args.from_csv:
-        from quadsim.log import load_csv
+        from quadsim.cli import load_trajectory
 
-        try:
-            traj = load_csv(args.from_csv)
-        except FileNotFoundError:
-            raise UserError(f"--from {args.from_csv!r}: no such file") from None
-        except ValueError as e:
-            raise UserError(f"--from {args.from_csv!r}: {e}") from None
-        if len(traj) == 0:
-            raise UserError(f"--from {args.from_csv!r}: the trajectory has no rows")
+        traj = load_trajectory(args.from_csv)
     try:
         from quadsim import render
     except Exception as e:  # noqa: BLE001 - mujoco's import fails on a bad MUJOCO_GL: one line
