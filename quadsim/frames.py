@@ -20,20 +20,6 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def euler321_from_quat_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """(phi, theta, psi) in rad of the unit quaternion [w, x, y, z] (3-2-1)."""
-    sinp = 2.0 * (w * y - z * x)
-    if sinp > 1.0:
-        sinp = 1.0
-    elif sinp < -1.0:
-        sinp = -1.0
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = math.asin(sinp)
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return phi, theta, psi
-
-
-@njit(cache=True, inline="always")
 def euler321_sc_from_quat_s(w: float, x: float, y: float, z: float
                             ) -> tuple[float, float, float, float, float, float, float]:
     """(phi, theta, psi, sin phi, cos phi, sin theta, cos theta) of a unit quaternion (3-2-1).
