@@ -47,52 +47,31 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
-from quadsim import kernel
-from quadsim.batch import Driver, OnResult, error_record  # noqa: F401 - error_record re-exported
+from quadsim import kernel, loop, plant
 from quadsim.config import Config
-from quadsim.kernel import (
-    P_B,
-    P_CPHI,
-    P_CPSI,
-    P_CTH,
-    P_DRAG,
-    P_G,
-    P_JV,
-    P_JX,
-    P_JY,
-    P_JZ,
-    P_KX,
-    P_KY,
-    P_KZ,
-    P_L,
-    P_M,
-    P_OMAX2,
-    P_PHYS,
-    P_SP1,
-    RUNNING,
-    S_K,
-    S_OM1,
-    S_STATUS,
-    TIMEOUT,
-)
+from quadsim.driver import Driver, OnResult, error_record, numba_threads  # noqa: F401 - re-exported
+from quadsim.layout import I as IX
+from quadsim.layout import P as V
+from quadsim.layout import S
+from quadsim.schema import ST
 
 # Engine layout of the arrays (the MuJoCo scene's indices; tests/test_batch.py compares them).
 NQ, NV, NU, NBODY, NMOCAP = 11, 10, 4, 2, 1
 BODY = 1
 QPOS0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 MAXVAL = 1e10  # MuJoCo's mjMAXVAL: a state or acceleration beyond it is a warning
-MINVAL = 1e-15  # MuJoCo's mjMINVAL: a quaternion shorter than this normalises to the identity
+MINVAL = plant.MINVAL  # MuJoCo's mjMINVAL: a quaternion shorter than this normalises to the identity
 
 
 def model_indices() -> np.ndarray:
     """The kernel's I vector for these arrays."""
     a = np.zeros(kernel.NI, dtype=np.int64)
-    a[kernel.I_QPOS] = 0
-    a[kernel.I_QVEL] = 0
-    a[kernel.I_QVR1 : kernel.I_QVR1 + 4] = (6, 7, 8, 9)
-    a[kernel.I_QPR1 : kernel.I_QPR1 + 4] = (7, 8, 9, 10)
-    a[kernel.I_MOCAP] = 0
-    a[kernel.I_BODY] = BODY
+    a[IX.QPOS] = 0
+    a[IX.QVEL] = 0
+    a[IX.QVR1 : IX.QVR1 + 4] = (6, 7, 8, 9)
+    a[IX.QPR1 : IX.QPR1 + 4] = (7, 8, 9, 10)
+    a[IX.MOCAP] = 0
+    a[IX.BODY] = BODY
     return a
 
 
@@ -113,60 +92,19 @@ def _normalised(qw, qx, qy, qz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _accel(P, i, im, ijx, ijy, ijz, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz, fx, fy, fz,
-           twx, twy, twz, h):
-    """(dv_w, domega_b) of the module docstring at one stage; im = 1/m, ij* = 1/J*. The rotation is
-    that of the normalised quaternion (as MuJoCo's kinematics use), written with 1/|q|^2."""
-    s2 = qw * qw + qx * qx + qy * qy + qz * qz
-    u = 2.0 / s2 if s2 >= MINVAL else 2.0  # a diverging run's quaternion may reach zero norm
-    r00 = 1.0 - u * (qy * qy + qz * qz)
-    r01 = u * (qx * qy - qw * qz)
-    r02 = u * (qx * qz + qw * qy)
-    r10 = u * (qx * qy + qw * qz)
-    r11 = 1.0 - u * (qx * qx + qz * qz)
-    r12 = u * (qy * qz - qw * qx)
-    r20 = u * (qx * qz - qw * qy)
-    r21 = u * (qy * qz + qw * qx)
-    r22 = 1.0 - u * (qx * qx + qy * qy)
-    ax = (thrust * r02 - P[i, P_KX] * vx + fx) * im
-    ay = (thrust * r12 - P[i, P_KY] * vy + fy) * im
-    az = (thrust * r22 - P[i, P_KZ] * vz + fz) * im - P[i, P_G]
-    bx = r00 * twx + r10 * twy + r20 * twz  # R^T t_w: the applied torque in the body frame
-    by = r01 * twx + r11 * twy + r21 * twz
-    bz = r02 * twx + r12 * twy + r22 * twz
-    lx, ly, lz = P[i, P_JX] * wx, P[i, P_JY] * wy, P[i, P_JZ] * wz + h  # angular momentum, rotors' spin included
-    dwx = (tx + bx - (wy * lz - wz * ly) - P[i, P_CPHI] * wx) * ijx
-    dwy = (ty + by - (wz * lx - wx * lz) - P[i, P_CTH] * wy) * ijy
-    dwz = (tz + bz - (wx * ly - wy * lx) - P[i, P_CPSI] * wz) * ijz
-    return ax, ay, az, dwx, dwy, dwz
-
-
-@njit(cache=True, inline="always")
-def _qdot(qw, qx, qy, qz, wx, wy, wz):
-    """dq/dt = 1/2 q (x) [0, omega_b] of a (not necessarily unit) quaternion."""
-    return (-0.5 * (qx * wx + qy * wy + qz * wz),
-            0.5 * (qw * wx + qy * wz - qz * wy),
-            0.5 * (qw * wy + qz * wx - qx * wz),
-            0.5 * (qw * wz + qx * wy - qy * wx))
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, I, h):
     """One classical RK4 step of h seconds of row i, in place (module docstring): Omega_j = om*, the
     vehicle's applied world force and torque (fx, fy, fz, twx, twy, twz). Returns 1 for a MuJoCo-style
     warning (a bad state or acceleration), else 0. Rows are indexed, not sliced: no views per step."""
-    qa, va = I[kernel.I_QPOS], I[kernel.I_QVEL]
-    b, L = P[i, P_B], P[i, P_L]
-    c1, c2, c3, c4 = ctrl[i, 0], ctrl[i, 1], ctrl[i, 2], ctrl[i, 3]
-    if P[i, P_PHYS] == 1.0:  # MuJoCo clamps ctrl to the actuator's ctrlrange
-        hi = b * P[i, P_OMAX2]
-        c1, c2, c3, c4 = min(max(c1, 0.0), hi), min(max(c2, 0.0), hi), min(max(c3, 0.0), hi), min(max(c4, 0.0), hi)
-    thrust = c1 + c2 + c3 + c4
-    tx = L * (c2 - c4)
-    ty = L * (c1 - c3)
-    tz = P[i, P_DRAG] / b * (-c1 + c2 - c3 + c4)
-    hz = P[i, P_JV] * (P[i, P_SP1] * om1 + P[i, P_SP1 + 1] * om2 + P[i, P_SP1 + 2] * om3 + P[i, P_SP1 + 3] * om4)
-    im, ijx, ijy, ijz = 1.0 / P[i, P_M], 1.0 / P[i, P_JX], 1.0 / P[i, P_JY], 1.0 / P[i, P_JZ]
+    qa, va = I[IX.QPOS], I[IX.QVEL]
+    b, L = P[i, V.B], P[i, V.L]
+    phys, hi = plant.is_physical(P, i), b * P[i, V.OMAX2]  # MuJoCo clamps ctrl to the ctrlrange
+    thrust, tx, ty, tz = plant.wrench_s(plant.actuator_thrust_s(ctrl[i, 0], phys, hi),
+                                        plant.actuator_thrust_s(ctrl[i, 1], phys, hi),
+                                        plant.actuator_thrust_s(ctrl[i, 2], phys, hi),
+                                        plant.actuator_thrust_s(ctrl[i, 3], phys, hi), b, P[i, V.DRAG], L)
+    hz = plant.rotor_momentum_s(P, i, om1, om2, om3, om4)
+    im, ijx, ijy, ijz = 1.0 / P[i, V.M], 1.0 / P[i, V.JX], 1.0 / P[i, V.JY], 1.0 / P[i, V.JZ]
 
     x0, y0, z0 = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
     qw0, qx0, qy0, qz0 = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
@@ -181,8 +119,8 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
             warn = 1
 
     # stage 1 at the state
-    e1w, e1x, e1y, e1z = _qdot(qw0, qx0, qy0, qz0, wx0, wy0, wz0)
-    a1x, a1y, a1z, d1x, d1y, d1z = _accel(P, i, im, ijx, ijy, ijz,
+    e1w, e1x, e1y, e1z = plant.quat_dot_s(qw0, qx0, qy0, qz0, wx0, wy0, wz0)
+    a1x, a1y, a1z, d1x, d1y, d1z = plant.accel_s(P, i, im, ijx, ijy, ijz,
                                           qw0, qx0, qy0, qz0, vx0, vy0, vz0,
                                           wx0, wy0, wz0, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     if _bad(a1x) or _bad(a1y) or _bad(a1z) or _bad(d1x) or _bad(d1y) or _bad(d1z):
@@ -192,24 +130,24 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
     qw, qx, qy, qz = qw0 + g * e1w, qx0 + g * e1x, qy0 + g * e1y, qz0 + g * e1z
     vx2, vy2, vz2 = vx0 + g * a1x, vy0 + g * a1y, vz0 + g * a1z
     wx2, wy2, wz2 = wx0 + g * d1x, wy0 + g * d1y, wz0 + g * d1z
-    e2w, e2x, e2y, e2z = _qdot(qw, qx, qy, qz, wx2, wy2, wz2)
-    a2x, a2y, a2z, d2x, d2y, d2z = _accel(P, i, im, ijx, ijy, ijz,
+    e2w, e2x, e2y, e2z = plant.quat_dot_s(qw, qx, qy, qz, wx2, wy2, wz2)
+    a2x, a2y, a2z, d2x, d2y, d2z = plant.accel_s(P, i, im, ijx, ijy, ijz,
                                           qw, qx, qy, qz, vx2, vy2, vz2,
                                           wx2, wy2, wz2, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     # stage 3 at X0 + (h/2) K2
     qw, qx, qy, qz = qw0 + g * e2w, qx0 + g * e2x, qy0 + g * e2y, qz0 + g * e2z
     vx3, vy3, vz3 = vx0 + g * a2x, vy0 + g * a2y, vz0 + g * a2z
     wx3, wy3, wz3 = wx0 + g * d2x, wy0 + g * d2y, wz0 + g * d2z
-    e3w, e3x, e3y, e3z = _qdot(qw, qx, qy, qz, wx3, wy3, wz3)
-    a3x, a3y, a3z, d3x, d3y, d3z = _accel(P, i, im, ijx, ijy, ijz,
+    e3w, e3x, e3y, e3z = plant.quat_dot_s(qw, qx, qy, qz, wx3, wy3, wz3)
+    a3x, a3y, a3z, d3x, d3y, d3z = plant.accel_s(P, i, im, ijx, ijy, ijz,
                                           qw, qx, qy, qz, vx3, vy3, vz3,
                                           wx3, wy3, wz3, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     # stage 4 at X0 + h K3
     qw, qx, qy, qz = qw0 + h * e3w, qx0 + h * e3x, qy0 + h * e3y, qz0 + h * e3z
     vx4, vy4, vz4 = vx0 + h * a3x, vy0 + h * a3y, vz0 + h * a3z
     wx4, wy4, wz4 = wx0 + h * d3x, wy0 + h * d3y, wz0 + h * d3z
-    e4w, e4x, e4y, e4z = _qdot(qw, qx, qy, qz, wx4, wy4, wz4)
-    a4x, a4y, a4z, d4x, d4y, d4z = _accel(P, i, im, ijx, ijy, ijz,
+    e4w, e4x, e4y, e4z = plant.quat_dot_s(qw, qx, qy, qz, wx4, wy4, wz4)
+    a4x, a4y, a4z, d4x, d4y, d4z = plant.accel_s(P, i, im, ijx, ijy, ijz,
                                           qw, qx, qy, qz, vx4, vy4, vz4,
                                           wx4, wy4, wz4, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
 
@@ -234,9 +172,9 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
     dr = s * ((wz2 - wz0) * 2.0 + (wz3 - wz0) * 2.0 + (wz4 - wz0))
     ddr = s * (d1z + 2.0 * d2z + 2.0 * d3z + d4z)
     for j in range(4):
-        vr = I[kernel.I_QVR1 + j]
+        vr = I[IX.QVR1 + j]
         v0 = qvel[i, vr]
-        qpos[i, I[kernel.I_QPR1 + j]] += h * v0 - dr
+        qpos[i, I[IX.QPR1 + j]] += h * v0 - dr
         qvel[i, vr] = v0 - ddr
     return warn
 
@@ -251,69 +189,69 @@ def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _advance_block(lo, hi, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN):
-    bq = I[kernel.I_BODY]
+def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, WARN):  # noqa: N803
+    """One period of rows lo..hi-1: the kernel's decision, then the physics of the rows still RUNNING."""
+    n = kernel.control_step(P[lo:hi], S_[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
+                            mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, False, logbuf)
+    bq = I[IX.BODY]
     for i in range(lo, hi):
-        if S[i, S_STATUS] != RUNNING:
+        if S_[i, S.STATUS] != ST.RUNNING:
             continue
         for _ in range(NSUB[i]):
-            WARN[i] += _rk4(i, P, S[i, S_OM1], S[i, S_OM1 + 1], S[i, S_OM1 + 2], S[i, S_OM1 + 3], qpos, qvel, ctrl,
+            WARN[i] += _rk4(i, P, S_[i, S.OM1], S_[i, S.OM2], S_[i, S.OM3], S_[i, S.OM4], qpos, qvel, ctrl,
                             xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2], xfrc[i, bq, 3], xfrc[i, bq, 4],
                             xfrc[i, bq, 5], I, H[i])
-        if S[i, S_K] >= KMAX[i]:  # sim.run's loop has made its last decision: a timeout
-            S[i, S_STATUS] = TIMEOUT
-    return kernel.control_step(P[lo:hi], S[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
-                               mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, False, logbuf)
+    return n
 
 
 @njit(cache=True, error_model="numpy")
-def _advance_block_many(lo, hi, nmax, stop_on_end, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,
-                        NSUB, KMAX, WARN):
+def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,  # noqa: N803
+                        NSUB, WARN):
     """Up to nmax periods of rows lo..hi-1; stops after a period in which one of them ended when
     ``stop_on_end``, or when none is left. Returns the rows still RUNNING."""
     n0 = 0
     for i in range(lo, hi):
-        if S[i, S_STATUS] == RUNNING:
+        if S_[i, S.STATUS] == ST.RUNNING:
             n0 += 1
     left = n0
     for _ in range(nmax):
         if left == 0:
             break
-        left = _advance_block(lo, hi, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX,
-                              WARN)
+        left = _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, WARN)
         if stop_on_end and left < n0:
             break
     return left
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def advance_parallel(nmax, stop_on_end, nblk, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,
-                     NSUB, KMAX, WARN):
-    """Up to nmax control periods of every RUNNING row (physics, then control_step) in nblk blocks on
+def advance_parallel(nmax, stop_on_end, nblk, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,  # noqa: N803
+                     NSUB, WARN):
+    """Up to nmax control periods of every RUNNING row (control_step, then physics) in nblk blocks on
     numba's threads, one launch for all of them: rows are independent, so each block runs its own
     periods (and stops after one in which a run of it ended, when ``stop_on_end``: its slot can then
     be refilled). Returns the rows still RUNNING."""
     n = P.shape[0]
     counts = np.zeros(nblk, dtype=np.int64)
     for b in prange(nblk):
-        counts[b] = _advance_block_many(b * n // nblk, (b + 1) * n // nblk, nmax, stop_on_end, P, S, qpos, qvel,
-                                        ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX, WARN)
+        counts[b] = _advance_block_many(b * n // nblk, (b + 1) * n // nblk, nmax, stop_on_end, P, S_, qpos, qvel,
+                                        ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, WARN)
     return counts.sum()
 
 
 @njit(cache=True, nogil=True)
-def advance_serial(nmax, stop_on_end, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, KMAX,
+def advance_serial(nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB,  # noqa: N803
                    WARN):
     """advance_parallel on one thread."""
-    return _advance_block_many(0, P.shape[0], nmax, stop_on_end, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist,
-                               I, logbuf, H, NSUB, KMAX, WARN)
+    return _advance_block_many(0, P.shape[0], nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist,
+                               I, logbuf, H, NSUB, WARN)
 
 
 # ---- backend ------------------------------------------------------------------------------------
-class AnalyticPhysics:
-    """The analytic model's state arrays for nslots rows (engine layout, module docstring)."""
+class AnalyticEngine:
+    """The analytic model's state arrays for nslots rows (engine layout, module docstring), a backend of
+    :mod:`quadsim.loop`: its periods run in one compiled call, on nblk blocks of rows in parallel."""
 
-    def __init__(self, nslots: int) -> None:
+    def __init__(self, nslots: int, nblk: int = 1) -> None:
         self.qpos = np.zeros((nslots, NQ))
         self.qvel = np.zeros((nslots, NV))
         self.ctrl = np.zeros((nslots, NU))
@@ -321,9 +259,12 @@ class AnalyticPhysics:
         self.mocap_quat = np.zeros((nslots, NMOCAP, 4))
         self.xfrc = np.zeros((nslots, NBODY, 6))
         self.h = np.zeros(nslots)
+        self.nsub = np.ones(nslots, dtype=np.int64)
         self.warn = np.zeros(nslots, dtype=np.int64)
         self.I = model_indices()
+        self.nblk = int(nblk)
         self.errors: dict[int, str] = {}
+        self._nolog = np.zeros((1, 1, kernel.NCOL))
 
     def reset(self, slots: np.ndarray) -> None:
         self.qpos[slots] = QPOS0
@@ -337,21 +278,29 @@ class AnalyticPhysics:
     def warned(self, slot: int) -> bool:
         return bool(self.warn[slot] > 0)
 
+    def advance(self, runs: loop.Runs, nmax: int, stop_on_end: bool = False) -> int:
+        args = (runs.P, runs.S, self.qpos, self.qvel, self.ctrl, self.mocap_pos, self.mocap_quat, self.xfrc,
+                runs.dist, self.I, self._nolog, self.h, self.nsub, self.warn)
+        if self.nblk == 1:
+            return int(advance_serial(nmax, stop_on_end, *args))
+        return int(advance_parallel(nmax, stop_on_end, self.nblk, *args))
+
 
 class AnalyticDriver(Driver):
-    """The slot loop of :class:`quadsim.batch.Driver` with the physics fused into one kernel call."""
+    """The slot loop of :class:`quadsim.driver.Driver` on an :class:`AnalyticEngine`, many periods a call."""
 
     def __init__(self, nslots: int, chunk: int | None = None, nthread: int = 0) -> None:
-        super().__init__(AnalyticPhysics(nslots), nslots, chunk, nthread)
         if nthread > 1:
             import numba
 
             numba.set_num_threads(min(nthread, numba.config.NUMBA_NUM_THREADS))
+        nblk = 1 if nthread == 1 or nslots < 64 else 4 * max(1, numba_threads())
+        if nblk > 1:  # blocks of <= 512 rows: a block's periods then run from cache
+            nblk = max(nblk, nslots // 512)
+        super().__init__(AnalyticEngine(nslots, nblk), nslots, chunk)
         self.nmax = max(1, self.ring.chunk // 8)
-        if self.nblk > 1:  # blocks of <= 512 rows: a block's periods then run from cache
-            self.nblk = max(self.nblk, nslots // 512)
         self._pool = None
-        if self.nblk > 1:  # the kernel runs (GIL released) on a helper thread while this one draws
+        if nblk > 1:  # the kernel runs (GIL released) on a helper thread while this one draws
             from concurrent.futures import ThreadPoolExecutor
 
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="quadsim-analytic")
@@ -369,9 +318,8 @@ class AnalyticDriver(Driver):
         never wraps onto it (``nch`` = chunk + 2; ``nmax`` = chunk // 8).
         """
         if self._pool is None:
-            self._top_up(margin=self.nmax + 2)
-            return self.advance()
-        k = self.S[:, kernel.S_K].astype(np.int64)
+            return super().period()
+        k = self.runs.S[:, S.K].astype(np.int64)
         fut = self._pool.submit(self.advance)
         try:
             self._top_up(margin=2 * self.nmax + 4, k=k)
@@ -394,15 +342,7 @@ class AnalyticDriver(Driver):
         hub_inertia(cfg.quad)  # the engine's MJCF cannot represent this vehicle: the same error here
         super()._prepare(slot, cfg)
         self.phys.h[slot] = cfg.sim.dt_s
-
-    def advance(self) -> int:
-        ph = self.phys
-        args = (self.P, self.S, ph.qpos, ph.qvel, ph.ctrl, ph.mocap_pos, ph.mocap_quat, ph.xfrc, self.ring.buf,
-                ph.I, self.logbuf, ph.h, self.nsub, self.kmax, ph.warn)
-        stop = not self.exhausted
-        if self.nblk == 1:
-            return int(advance_serial(self.nmax, stop, *args))
-        return int(advance_parallel(self.nmax, stop, self.nblk, *args))
+        self.phys.nsub[slot] = cfg.sim.n_substeps
 
 
 def run_analytic(cfgs: Sequence[Config], batch: int = 16384, *, nthread: int = 0, chunk: int | None = None,

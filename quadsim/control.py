@@ -22,10 +22,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from quadsim.params import LoopGains
+from quadsim.layout import THRUST
 
 
 @njit(cache=True, inline="always")
@@ -113,30 +112,62 @@ def torque_exact_sc_s(ax: float, ay: float, az: float, sph: float, cph: float, s
     return tx, ty, tz
 
 
-# ---- NumPy wrappers (tests) --------------------------------------------------------------------
+# ---- limits, rate command, anti-windup (Sec. 8 and ours) ------------------------------------------
 
 
-@njit(cache=True)
-def _velocity_pi_many(v, c, integ, ff, damp, kpp, kpi, g_ff, out):
-    for i in range(v.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2] = velocity_pi_s(
-            v[i, 0], v[i, 1], v[i, 2], c[i, 0], c[i, 1], c[i, 2], integ[i, 0], integ[i, 1], integ[i, 2],
-            ff[i, 0], ff[i, 1], ff[i, 2], kpp, kpi, damp[0], damp[1], damp[2], g_ff)
+@njit(cache=True, inline="always")
+def clip_s(x: float, lim: float) -> float:
+    """x limited to [-lim, lim] (Sec. 8's per-component limits)."""
+    return max(-lim, min(lim, x))
 
 
-def velocity_pi(gains: LoopGains, integral: np.ndarray, v: np.ndarray, v_cmd: np.ndarray, dt: float,
-                damping: np.ndarray | None = None, feedforward: np.ndarray | None = None,
-                g_ff: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """One step of the PI velocity law, Eq. 40, over (N, 3) arrays (the compiled loop's kernel).
+@njit(cache=True, inline="always")
+def clip3_s(x: float, y: float, z: float, lim: float) -> tuple[float, float, float]:
+    """Each component of (x, y, z) limited to [-lim, lim]."""
+    return clip_s(x, lim), clip_s(y, lim), clip_s(z, lim)
 
-    Returns (u_p (N, 3) m/s^2, the new integral (N, 3) m). The integral is advanced after u_p is
-    formed (forward Euler), as the compiled loop does.
-    """
-    v = np.ascontiguousarray(np.atleast_2d(np.asarray(v, dtype=float)))
-    c = np.ascontiguousarray(np.broadcast_to(np.asarray(v_cmd, dtype=float), v.shape))
-    i = np.ascontiguousarray(np.broadcast_to(np.asarray(integral, dtype=float), v.shape))
-    damp = np.zeros(3) if damping is None else np.asarray(damping, dtype=float)
-    ff = np.zeros_like(v) if feedforward is None else np.ascontiguousarray(np.broadcast_to(feedforward, v.shape))
-    u = np.empty_like(v)
-    _velocity_pi_many(v, c, i, ff, damp, gains.kp, gains.ki_or_kd, g_ff, u)
-    return u, i + (c - v) * dt
+
+@njit(cache=True, inline="always")
+def tilt_limit_s(phi_d: float, theta_d: float, tilt: float) -> tuple[float, float, bool]:
+    """(phi_d, theta_d) limited to +-tilt (rad) and whether the limit acted."""
+    saturated = abs(phi_d) > tilt or abs(theta_d) > tilt
+    return clip_s(phi_d, tilt), clip_s(theta_d, tilt), saturated
+
+
+@njit(cache=True, inline="always")
+def collective_s(thrust_code: float, u_norm: float, u_z: float, cphi: float, cth: float) -> float:
+    """u_F (m/s^2) of the thrust vector u_p: |u_p| (``norm``, Eq. 22 as printed) or its projection
+    on the body z axis, u_pz / (c(phi) c(theta)) (``projection``, guarded at 1e-3)."""
+    if thrust_code == THRUST.norm:
+        return u_norm
+    den = cphi * cth
+    return u_z / den if abs(den) > 1e-3 else u_z / math.copysign(1e-3, den)
+
+
+@njit(cache=True, inline="always")
+def rate_command_s(kp: float, kd: float, err: float, rate_ff: float) -> float:
+    """The PD of Eq. 46 written as K_sd (rate_d - rate): rate_d = (K_sp / K_sd) e_s + x_sd_dot (rad/s),
+    so that the Sec. 8 rate limit can act on the commanded rate (``control.limits = "command"``)."""
+    return kp / kd * err + rate_ff
+
+
+@njit(cache=True, inline="always")
+def integrate_s(ix: float, iy: float, iz: float, ex: float, ey: float, ez: float, dt: float,
+                hold_horizontal: bool) -> tuple[float, float, float]:
+    """Eq. 40's integral of e_p advanced by dt (forward Euler). Anti-windup (ours): the horizontal
+    components hold while ``hold_horizontal`` (the attitude loop cannot follow: a tilt or rate limit
+    acted and ``control.antiwindup`` is on); the vertical one always integrates."""
+    if not hold_horizontal:
+        ix += ex * dt
+        iy += ey * dt
+    iz += ez * dt
+    return ix, iy, iz
+
+
+@njit(cache=True, inline="always")
+def state_limits_s(qvel, row: int, va: int, vlim: float, rlim: float) -> None:  # noqa: ANN001
+    """``control.limits = "state"``: Sec. 8's limits read as limits on the state, i.e. the vehicle's
+    velocity (m/s, world) and body rates (rad/s) clipped per component in qvel[row] (free joint at va)."""
+    for j in range(3):
+        qvel[row, va + j] = clip_s(qvel[row, va + j], vlim)
+        qvel[row, va + 3 + j] = clip_s(qvel[row, va + 3 + j], rlim)

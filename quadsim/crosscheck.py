@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from quadsim import config as qconfig
+from quadsim import engine
 from quadsim.config import Config, ConfigError
 from quadsim.mixer import ctrl_from_speeds, rotor_speeds
 from quadsim.model import build_model, hover_state
@@ -115,35 +116,12 @@ def fly_engine(omega_rotor: np.ndarray, p: QuadParams, sp: SimParams, z0: float 
     d.qvel[:] = qvel
     mujoco.mj_forward(m, d)
     omega = np.asarray(omega_rotor, dtype=float)
-    ctrl = ctrl_from_speeds(omega, p)
-    spin = np.asarray(p.spin_sign)
-    act = list(idx.actuator)
-    rot = list(idx.qvel_rotor)
-    r_dof = idx.qvel_root + 5
-    n_sub = sp.n_substeps
-    k = omega.shape[0]
-    pos = np.empty((k + 1, 3))
-    quat = np.empty((k + 1, 4))
-    vel = np.empty((k + 1, 3))
-    om_b = np.empty((k + 1, 3))
+    qp, qv = engine.fly_schedule(m, d, idx, ctrl_from_speeds(omega, p), omega, p.spin_sign, sp.n_substeps)
     q0, v0 = idx.qpos_root, idx.qvel_root
-
-    def record(i: int) -> None:
-        pos[i] = d.qpos[q0 : q0 + 3]
-        quat[i] = d.qpos[q0 + 3 : q0 + 7]
-        vel[i] = d.qvel[v0 : v0 + 3]
-        om_b[i] = d.qvel[v0 + 3 : v0 + 6]
-
-    record(0)
-    for i in range(k):
-        d.ctrl[act] = ctrl[i]
-        # absolute axial spin of rotor j = body yaw rate + hinge rate = s_j Omega_j
-        d.qvel[rot] = spin * omega[i] - d.qvel[r_dof]
-        mujoco.mj_step(m, d, n_sub)
-        record(i + 1)
-    warnings = int(sum(w.number for w in d.warning))
-    t = np.arange(k + 1) * sp.control_dt_s
-    return ModelStates(t, pos, quat, vel, om_b), warnings
+    t = np.arange(omega.shape[0] + 1) * sp.control_dt_s
+    states = ModelStates(t, qp[:, q0 : q0 + 3].copy(), qp[:, q0 + 3 : q0 + 7].copy(), qv[:, v0 : v0 + 3].copy(),
+                         qv[:, v0 + 3 : v0 + 6].copy())
+    return states, engine.warnings_raised(d)
 
 
 def attitude_error_rad(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:

@@ -1,8 +1,21 @@
-"""Thin MuJoCo adapter: models per parameter set, initial states, and the compiled stepping loop.
+"""The MuJoCo backends of the loop owner: the only module that steps MuJoCo.
 
-Only this module (and :mod:`quadsim.render`) touches MjModel/MjData. The single-run loop is compiled
-with numba and calls ``mj_step`` through its C symbol, so that no Python runs between physics steps:
-one engagement then costs little more than bare ``mj_step`` (scripts/bench.py measures both).
+Two backends advance runs by control periods (:mod:`quadsim.loop` calls them; the analytic backend of
+:mod:`quadsim.analytic_batch` is the third, without MuJoCo):
+
+- :class:`SingleEngine` — one ``MjData``. Its periods run in a compiled loop that calls ``mj_step``
+  through its C symbol, so no Python runs between physics steps: one engagement costs little more than
+  bare ``mj_step`` (scripts/bench.py measures both).
+- :class:`BatchEngine` — a ``mujoco.batch.Batch`` of N simulations of one model on its thread pool; the
+  kernel reads and writes the Batch's live ``(nsim, ...)`` arrays in place between its steps.
+
+A period is always: one decision of :func:`quadsim.kernel.control_step` for every RUNNING row, then
+``n_substeps`` physics steps of the rows still RUNNING. The kernel ends runs (including the last
+decision rule, ``P.KMAX``), so no backend has a stopping rule of its own.
+
+Also here: the open-loop flight of a rotor-speed schedule (:func:`fly_schedule`, the cross-check's
+engine side) and the bare ``mj_step`` rate of the scene (:func:`bare_step_rate`, the benchmarks'
+reference), so that nothing else calls ``mj_step``.
 """
 
 from __future__ import annotations
@@ -11,14 +24,17 @@ import ctypes
 import functools
 import glob
 import os
+import time
 
 import mujoco
 import numpy as np
 from numba import njit
 
-from quadsim import kernel
+from quadsim import kernel, plant
+from quadsim.layout import NCOL, S
 from quadsim.model import ModelIndex, build_model
-from quadsim.params import QuadParams, SimParams
+from quadsim.params import INTEGRATORS, QuadParams, SimParams
+from quadsim.schema import Status
 
 
 def _libmujoco() -> ctypes.CDLL:
@@ -30,14 +46,9 @@ def _libmujoco() -> ctypes.CDLL:
     return ctypes.CDLL(libs[0])
 
 
-LAST_WARNINGS: list[str] = []
-
-
 def _quiet_warning(msg: str) -> None:
     """MuJoCo's warnings are counted in MjData.warning and end the run as diverged; keep their text
-    here instead of printing it to stdout (which carries JSON) and MUJOCO_LOG.TXT."""
-    LAST_WARNINGS.append(str(msg))
-    del LAST_WARNINGS[:-20]
+    off stdout (which carries JSON) and out of MUJOCO_LOG.TXT."""
 
 
 mujoco.set_mju_user_warning(_quiet_warning)
@@ -67,32 +78,187 @@ def warnings_raised(d: mujoco.MjData) -> int:
     return int(sum(w.number for w in d.warning))
 
 
+# ---- one MjData -----------------------------------------------------------------------------------
 # The loop is compiled per process (cache=False): it embeds the address of mj_step, which changes
 # from one process to the next; the kernels it calls are cached.
 @njit(cache=False)
-def _loop(m_ptr, d_ptr, P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf, nsub, kmax, ptab):
-    steps = 0
-    for _ in range(kmax):
-        if kernel.control_step_table(P, S, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf,
-                                     ptab) == 0:
+def _single_periods(m_ptr, d_ptr, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf, nsub,  # noqa: N803
+                    nmax, ptab):
+    n = 1
+    for _ in range(nmax):
+        n = kernel.control_step_table(P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf, ptab)
+        if n == 0:
             break
         for _s in range(nsub):
             _mj_step(m_ptr, d_ptr)
-        steps += nsub
-    return steps
+    return n
 
 
-def run_loop(m: mujoco.MjModel, d: mujoco.MjData, P: np.ndarray, S: np.ndarray, dist: np.ndarray,
-             I: np.ndarray, logbuf: np.ndarray | None, nsub: int, kmax: int,
-             ptab: np.ndarray | None = None) -> int:
-    """Run one engagement on (m, d) to its end; returns the number of physics steps taken.
+class SingleEngine:
+    """One engagement on one MjData: the engine arrays viewed as (1, ...) rows for the kernel."""
 
-    ptab: the tabulated platform path (1, K, 7) when P's path code is "table".
+    def __init__(self, m: mujoco.MjModel, idx: ModelIndex, nsub: int) -> None:
+        self.m, self.d = m, mujoco.MjData(m)
+        qpos, qvel = initial_qpos_qvel(m, idx)
+        self.d.qpos[:] = qpos
+        self.d.qvel[:] = qvel
+        mujoco.mj_forward(m, self.d)
+        d = self.d
+        self.qpos, self.qvel, self.ctrl = d.qpos.reshape(1, -1), d.qvel.reshape(1, -1), d.ctrl.reshape(1, -1)
+        self.mocap_pos = d.mocap_pos.reshape(1, *d.mocap_pos.shape)
+        self.mocap_quat = d.mocap_quat.reshape(1, *d.mocap_quat.shape)
+        self.xfrc = d.xfrc_applied.reshape(1, *d.xfrc_applied.shape)
+        self.I = kernel.model_indices(idx)
+        self.nsub = int(nsub)
+
+    def advance(self, runs, nmax: int, stop_on_end: bool = False) -> int:  # noqa: ANN001 - loop.Runs
+        """Up to nmax periods (the run is the only row: it stops when it ends); returns 1 or 0."""
+        do_log = runs.logbuf is not None
+        lb = runs.logbuf if do_log else _NO_LOG
+        return int(_single_periods(self.m._address, self.d._address, runs.P, runs.S, self.qpos, self.qvel,
+                                   self.ctrl, self.mocap_pos, self.mocap_quat, self.xfrc, runs.dist, self.I,
+                                   do_log, lb, self.nsub, int(nmax), runs.ptab))
+
+    def warned(self, slot: int) -> bool:
+        return warnings_raised(self.d) > 0
+
+
+_NO_LOG = np.zeros((1, 1, NCOL))
+
+
+# ---- mujoco.batch.Batch ---------------------------------------------------------------------------
+class BatchEngine:
+    """One model group's ``mujoco.batch.Batch`` and its live state arrays, in engine layout.
+
+    Parameters
+    ----------
+    model, idx : the group's MjModel and ModelIndex (:func:`model_for`).
+    nslots : simulations in the Batch.
+    nsub : physics steps per control period (the group's ``sim.n_substeps``).
+    nthread : the Batch's threads (0: all CPUs).
     """
-    do_log = logbuf is not None
-    lb = logbuf if do_log else np.zeros((1, 1, kernel.NCOL))
-    tab = np.zeros((1, 1, 7)) if ptab is None else np.ascontiguousarray(ptab, dtype=float)
-    return int(_loop(m._address, d._address, P, S, d.qpos.reshape(1, -1), d.qvel.reshape(1, -1),
-                     d.ctrl.reshape(1, -1), d.mocap_pos.reshape(1, *d.mocap_pos.shape),
-                     d.mocap_quat.reshape(1, *d.mocap_quat.shape),
-                     d.xfrc_applied.reshape(1, *d.xfrc_applied.shape), dist, I, do_log, lb, nsub, kmax, tab))
+
+    def __init__(self, model: mujoco.MjModel, idx: ModelIndex, nslots: int, nsub: int, nthread: int = 0) -> None:
+        from mujoco.batch import Batch
+
+        self.batch = Batch(model, nslots, nthread)
+        b = self.batch
+        self.qpos, self.qvel, self.ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self.mocap_pos, self.mocap_quat = b.bind("mocap_pos"), b.bind("mocap_quat")
+        self.xfrc = b.bind("xfrc_applied")
+        self.I = kernel.model_indices(idx)
+        self.qpos0, self.qvel0 = initial_qpos_qvel(model, idx)
+        self.nsub = int(nsub)
+        self.nthread = b.nthread
+        self.errors: dict[int, str] = {}
+
+    def reset(self, slots: np.ndarray) -> None:
+        """Fresh state (the model's defaults, as a new MjData) and the start state in these slots."""
+        ids = np.asarray(slots, dtype=np.int32)
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self.qpos[ids] = self.qpos0
+        self.qvel[ids] = self.qvel0
+        self.batch.warning[ids] = 0
+
+    def warned(self, slot: int) -> bool:
+        """Whether MuJoCo counted a warning in slot since its reset."""
+        return bool(self.batch.warning[slot, :, 0].sum() > 0)
+
+    def advance(self, runs, nmax: int, stop_on_end: bool = False) -> int:  # noqa: ANN001 - loop.Runs
+        """Up to nmax periods of every RUNNING slot (the kernel on this thread, then Batch.step of the
+        slots still RUNNING); stops after a period in which a run ended when ``stop_on_end``.
+
+        A simulation MuJoCo fails keeps its state; its status becomes ERROR and its message is kept in
+        ``errors`` (the Batch's other simulations ran to completion).
+        """
+        from mujoco.batch import SimulationError
+
+        St = runs.S
+        n0 = int(np.count_nonzero(St[:, S.STATUS] == Status.RUNNING))
+        n = n0
+        for _ in range(nmax):
+            n = kernel.control_step(runs.P, St, self.qpos, self.qvel, self.ctrl, self.mocap_pos, self.mocap_quat,
+                                    self.xfrc, runs.dist, self.I, False, _NO_LOG)
+            if n == 0:
+                break
+            running = St[:, S.STATUS] == Status.RUNNING
+            ids = None if n == St.shape[0] else np.flatnonzero(running).astype(np.int32)
+            try:
+                self.batch.step(ids, nstep=self.nsub)
+            except SimulationError as e:
+                for i in e.ids:
+                    self.errors[int(i)] = self.batch.error(int(i)) or str(e)
+                    St[int(i), S.STATUS] = Status.ERROR
+                    n -= 1
+            if stop_on_end and n < n0:
+                break
+        return n
+
+
+# ---- open loop and bare stepping ------------------------------------------------------------------
+def fly_schedule(m: mujoco.MjModel, d: mujoco.MjData, idx: ModelIndex, ctrl: np.ndarray, omega: np.ndarray,
+                 spin: tuple[float, float, float, float], nsub: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fly per-rotor thrusts ``ctrl`` (K, 4) N with rotor speeds ``omega`` (K, 4) rad/s, each held for
+    one control period of ``nsub`` steps; the rotor hinges get :func:`quadsim.plant.hinge_rate_s`.
+
+    Returns (qpos (K + 1, nq), qvel (K + 1, nv)): the state before the first and after every period.
+    """
+    act = list(idx.actuator)
+    rot = list(idx.qvel_rotor)
+    r_dof = idx.qvel_root + 5
+    k = ctrl.shape[0]
+    qpos = np.empty((k + 1, m.nq))
+    qvel = np.empty((k + 1, m.nv))
+    qpos[0], qvel[0] = d.qpos, d.qvel
+    for i in range(k):
+        d.ctrl[act] = ctrl[i]
+        r = float(d.qvel[r_dof])
+        d.qvel[rot] = [plant.hinge_rate_s(spin[j], float(omega[i, j]), r) for j in range(4)]
+        mujoco.mj_step(m, d, nsub)
+        qpos[i + 1], qvel[i + 1] = d.qpos, d.qvel
+    return qpos, qvel
+
+
+def bare_step_rate(m: mujoco.MjModel, d: mujoco.MjData, seconds: float, batch: int = 1000) -> float:
+    """Steps per second of bare ``mj_step(m, d, batch)`` for about ``seconds`` of wall time, after a
+    warm-up batch; nothing but MuJoCo runs in the timed loop."""
+    if not seconds > 0:
+        raise ValueError(f"seconds = {seconds!r}: must be > 0")
+    mujoco.mj_step(m, d, batch)
+    steps, t0 = 0, time.perf_counter()
+    while True:
+        mujoco.mj_step(m, d, batch)
+        steps += batch
+        el = time.perf_counter() - t0
+        if el >= seconds:
+            return steps / el
+
+
+def mj_step_rates(seconds: float = 1.0, integrators: tuple[str, ...] = INTEGRATORS,
+                  p: QuadParams | None = None) -> dict[str, float]:
+    """Steps per second of bare ``mj_step`` on the scene from the hover keyframe, per integrator."""
+    rates: dict[str, float] = {}
+    for name in integrators:
+        m, idx = build_model(p, SimParams(integrator=name))
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, idx.key_hover)
+        rates[name] = bare_step_rate(m, d, seconds)
+    return rates
+
+
+def bare_batch_rate(m: mujoco.MjModel, key: int, n: int, seconds: float) -> float:
+    """Simulation steps per second of bare ``Batch.step()`` of n simulations from keyframe ``key``."""
+    from mujoco.batch import Batch
+
+    b = Batch(m, n)
+    b.reset(keyframe=key)
+    b.step(nstep=5)
+    calls, t0 = 0, time.perf_counter()
+    while (el := time.perf_counter() - t0) < seconds:
+        b.step()
+        calls += 1
+    return calls * n / el
+
+
+__all__ = ["BatchEngine", "SingleEngine", "bare_batch_rate", "bare_step_rate", "fly_schedule", "initial_qpos_qvel",
+           "model_for", "mj_step_rates", "warnings_raised"]

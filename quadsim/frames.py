@@ -2,7 +2,7 @@
 
 - World frame = MuJoCo's world: x, y horizontal, z up, gravity -z.
 - Body frame: x forward, y left, z up; plus configuration (rotor 1 on -x, 2 on +y, 3 on +x, 4 on -y).
-- Quaternions are MuJoCo's [w, x, y, z]; SciPy's [x, y, z, w] is converted only here.
+- Quaternions are MuJoCo's [w, x, y, z] everywhere (nothing in quadsim uses SciPy's [x, y, z, w]).
 - Euler angles are 3-2-1 (yaw psi, pitch theta, roll phi): R = Rz(psi) Ry(theta) Rx(phi), body -> world.
   With z up, positive theta tilts thrust towards +x and positive phi towards -y (Eqs. 10-11).
 - Free joint: qvel[0:3] is the world-frame linear velocity, qvel[3:6] the body-frame angular velocity.
@@ -57,25 +57,9 @@ def euler_rates_sc_s(sphi: float, cphi: float, cth: float, sth: float, p: float,
 
 
 @njit(cache=True, inline="always")
-def quat_from_euler321_s(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """Unit quaternion [w, x, y, z] of 3-2-1 Euler angles (rad)."""
-    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
-
-
-@njit(cache=True, inline="always")
 def euler_rates_s(phi: float, theta: float, p: float, q: float, r: float) -> tuple[float, float, float]:
     """Euler angle rates (phi_dot, theta_dot, psi_dot) from body rates (p, q, r), rad/s (3-2-1)."""
     return euler_rates_sc_s(math.sin(phi), math.cos(phi), math.cos(theta), math.sin(theta), p, q, r)
-
-
-@njit(cache=True, inline="always")
-def body_z_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """Body +z axis in the world frame (third column of R)."""
-    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
 @njit(cache=True, inline="always")
@@ -133,16 +117,6 @@ def world_to_body(q: np.ndarray, v_w: np.ndarray) -> np.ndarray:
     """Express world-frame vectors (..., 3) in the body frame of quaternions (..., 4)."""
     r = quat_wxyz_to_rotmat(q)
     return np.einsum("...ji,...j->...i", r, np.asarray(v_w, dtype=float))
-
-
-def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
-    """MuJoCo [w, x, y, z] -> SciPy [x, y, z, w]."""
-    return np.roll(np.asarray(q, dtype=float), -1, axis=-1)
-
-
-def quat_xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
-    """SciPy [x, y, z, w] -> MuJoCo [w, x, y, z]."""
-    return np.roll(np.asarray(q, dtype=float), 1, axis=-1)
 
 
 def quat_angle_between(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:

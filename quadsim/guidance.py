@@ -28,10 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-LAW_CODES = {"bpg": 0, "lhg": 1, "pn": 2}
-LOS_CODES = {"coherent": 0, "literal": 1, "swapped": 2}
-AERO_CODES = {"none": 0, "actual": 1, "commanded": 2}
-NO_ROOT_CODES = {"pursuit": 0, "clamp": 1}
+from quadsim.layout import AERO, LOS, NO_ROOT, code
 
 
 @njit(cache=True, inline="always")
@@ -53,9 +50,9 @@ def direction_s(v_c: float, eta: float, gamma: float) -> tuple[float, float, flo
 @njit(cache=True, inline="always")
 def los_angles_s(rx: float, ry: float, rz: float, los: int) -> tuple[float, float]:
     """(psi_c, theta_c) of BPG, Eqs. 25-26, for r = T - C (m) under the LOS reading ``los``."""
-    if los == 1:  # literal: psi_c = lambda_y (Eq. 4), theta_c = lambda_p (Eq. 3)
+    if los == LOS.literal:  # psi_c = lambda_y (Eq. 4), theta_c = lambda_p (Eq. 3)
         return _atan_ratio(rz, rx, False), _atan_ratio(ry, rx, False)
-    if los == 2:  # swapped names, atan and signs as printed
+    if los == LOS.swapped:  # the names exchanged, atan and signs as printed
         return _atan_ratio(ry, rx, False), _atan_ratio(rz, rx, False)
     return math.atan2(ry, rx), math.atan2(-rz, math.hypot(rx, ry))
 
@@ -80,7 +77,7 @@ def bpg_s(rx: float, ry: float, rz: float, vx: float, vy: float, vz: float,
 
     r = T - C (m); (vx, vy, vz) the measured velocity (m/s); (phi, theta, psi) the measured attitude.
     """
-    if los == 0 and aero == 0:
+    if los == LOS.coherent and aero == AERO.none:
         # coherent LOS, no alpha/beta: Eqs. 25-26 and 38 reduce to v_C along r / |r| (no trig)
         n = math.sqrt(rx * rx + ry * ry + rz * rz)
         if n == 0.0:
@@ -88,10 +85,10 @@ def bpg_s(rx: float, ry: float, rz: float, vx: float, vy: float, vz: float,
         return v_c * rx / n, v_c * ry / n, v_c * rz / n
     psi_c, theta_c = los_angles_s(rx, ry, rz, los)
     eta, gamma = psi_c, theta_c
-    if aero != 0:
+    if aero != AERO.none:
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         if speed > 1e-9:
-            if aero == 1:
+            if aero == AERO.actual:
                 u, v, w = body_velocity_s(vx, vy, vz, phi, theta, psi)
             else:
                 u, v, w = body_velocity_s(vx, vy, vz, 0.0, theta_c, psi_c)
@@ -122,11 +119,11 @@ def lhg_time_to_go_s(dx: float, dy: float, dz: float, vtx: float, vty: float, vt
             return dr2 / (2.0 * sigma)
         return 0.0
     if disc < 0.0:
-        if no_root == 0:
+        if no_root == NO_ROOT.pursuit:
             return 0.0
         disc = 0.0
     dt = (math.sqrt(disc) - sigma) / a
-    if dt < 0.0 and no_root == 0:
+    if dt < 0.0 and no_root == NO_ROOT.pursuit:
         return 0.0
     return dt
 
@@ -205,7 +202,8 @@ def bpg(rel_w: np.ndarray, vel_w: np.ndarray, att: np.ndarray, v_c: np.ndarray |
     n = r.shape[0]
     out = np.empty((n, 3))
     vc = np.ascontiguousarray(np.broadcast_to(np.asarray(v_c, dtype=float), (n,)))
-    _bpg_many(r, _rows(vel_w, n), _rows(att, n), vc, LOS_CODES[los], AERO_CODES[aero_angles], out)
+    _bpg_many(r, _rows(vel_w, n), _rows(att, n), vc, int(code(LOS, los, "los")),
+              int(code(AERO, aero_angles, "aero_angles")), out)
     return out
 
 
@@ -216,5 +214,5 @@ def lhg(delta_w: np.ndarray, vel_T: np.ndarray, v_c: np.ndarray | float, quadran
     n = d.shape[0]
     out = np.empty((n, 4))
     vc = np.ascontiguousarray(np.broadcast_to(np.asarray(v_c, dtype=float), (n,)))
-    _lhg_many(d, _rows(vel_T, n), vc, quadrant, NO_ROOT_CODES[no_root], out)
+    _lhg_many(d, _rows(vel_T, n), vc, quadrant, int(code(NO_ROOT, no_root, "no_root")), out)
     return out[:, :3], out[:, 3]

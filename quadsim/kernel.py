@@ -1,14 +1,25 @@
-"""The per-control-step kernel: platform, guidance, control and mixer over ``(N, ...)`` arrays.
+"""The per-control-step kernel: platform, guidance, control and allocation over ``(N, ...)`` arrays.
 
-:func:`control_step` is the one implementation of the closed loop. It reads the state of N runs from
-engine-layout arrays (``qpos``, ``qvel``), writes what the engine needs for the next step (``ctrl``,
-rotor hinge speeds in ``qvel``, the platform's mocap pose, the disturbance in ``xfrc_applied``), and
-keeps each run's controller state and metrics in a row of ``S``. The same compiled function serves a
-single MjData (N = 1, arrays viewed as (1, ...)), a ``mujoco.batch.Batch`` (its live ``(nsim, ...)``
-arrays) and the analytic backend (its own arrays in the same layout).
+:func:`control_step` is the one implementation of the closed loop. For each RUNNING run it reads the
+state from engine-layout arrays (``qpos``, ``qvel``) and makes one control decision at t = K dt:
+
+1. :func:`_observe` — the state, point T of the platform path, the metrics, and the run's end
+   (captured, timed out, diverged, or the last decision made: ``P.KMAX``);
+2. :func:`_guidance` — Eqs. 25-31 (BPG), 32-38 (LHG) or proportional navigation: the velocity command;
+3. :func:`_velocity_loop` — Eqs. 39-42 and 17-22: the thrust vector, u_F and the desired attitude;
+4. :func:`_attitude_loop` — Eqs. 43-46: the body torque;
+5. :func:`_allocate` — Eqs. 13-16 inverted: rotor speeds into ``ctrl`` and the rotor hinges
+   (:func:`quadsim.plant.apply_rotors_s`), with the energy metric;
+6. :func:`_environment` — the platform's mocap pose and the disturbance (``xfrc_applied``) for the
+   coming period;
+7. :func:`_log_row` — one row of the trajectory (quadsim.layout.LOG) when logging.
+
+The same compiled function serves a single MjData (N = 1, arrays viewed as (1, ...)), a
+``mujoco.batch.Batch`` (its live ``(nsim, ...)`` arrays) and the analytic backend (its own arrays in the
+same layout); :mod:`quadsim.loop` owns the loop around it.
 
 Parameters are packed once per run into a row of ``P`` (:func:`pack`), so runs in one batch may have
-different laws, speeds, gains or readings. Runs whose status is not RUNNING are skipped.
+different laws, speeds, gains or readings; every layout and code is named in :mod:`quadsim.layout`.
 """
 
 from __future__ import annotations
@@ -19,195 +30,292 @@ import numpy as np
 from numba import njit
 
 from quadsim import control as ctl
-from quadsim import frames, guidance, mixer, scenario
+from quadsim import frames, guidance, mixer, plant, scenario
 from quadsim.config import Config
+from quadsim.layout import (
+    AERO,
+    ATT,
+    FF,
+    LAW,
+    LHG_SPEED,
+    LIMITS,
+    LOG,
+    LOS,
+    NCOL,
+    NO_ROOT,
+    NV,
+    PATH,
+    SPEED,
+    STARTUP,
+    THRUST,
+    I,
+    P,
+    S,
+    code,
+)
 from quadsim.params import LoopGains
+from quadsim.schema import ST
 
-# ---- status codes (the Log's exit status) ------------------------------------------------------
-RUNNING, CAPTURED, TIMEOUT, DIVERGED = 0, 1, 2, 3
-STATUS_NAMES = {RUNNING: "running", CAPTURED: "captured", TIMEOUT: "timeout", DIVERGED: "diverged"}
-
-# ---- layout of P (one row per run) -------------------------------------------------------------
-P_M = 0
-P_L = 1
-P_B = 2
-P_DRAG = 3
-P_JX = 4
-P_JY = 5
-P_JZ = 6
-P_JV = 7
-P_KX = 8
-P_KY = 9
-P_KZ = 10
-P_CPHI = 11
-P_CTH = 12
-P_CPSI = 13
-P_G = 14
-P_PHYS = 15
-P_OMAX2 = 16
-P_SP1 = 17
-P_SP2 = 18
-P_SP3 = 19
-P_SP4 = 20
-P_KPP = 21
-P_KPI = 22
-P_KSP = 23
-P_KSD = 24
-P_AW = 25
-P_GFF = 26
-P_THRUST = 27
-P_FF = 28
-P_ATT = 29
-P_LIMITS = 30
-P_VLIM = 31
-P_RLIM = 32
-P_TILT = 33
-P_LAW = 34
-P_PNG = 35
-P_LOS = 36
-P_AERO = 37
-P_SPMODE = 38
-P_SPEED = 39
-P_ACCEL = 40
-P_NOROOT = 41
-P_STARTUP = 42
-P_VPE = 43
-P_TE = 44
-P_DT = 45
-P_TMAX = 46
-P_CAPTURE = 47
-P_DIVERGE = 48
-P_HOLD = 49
-P_LHGSPD = 50
-P_PL = 51
-NP = P_PL + scenario.PL_SIZE
-
-# ---- layout of S (one row per run) -------------------------------------------------------------
-S_K = 0
-S_STATUS = 1
-S_NCTRL = 2
-S_INTX = 3
-S_INTY = 4
-S_INTZ = 5
-S_VCPX = 6
-S_VCPY = 7
-S_VCPZ = 8
-S_APHI = 9
-S_ATH = 10
-S_APSI = 11
-S_DPHI = 12
-S_DTH = 13
-S_DPSI = 14
-S_PNX = 15
-S_PNY = 16
-S_PNZ = 17
-S_VC = 18
-S_OM1 = 19
-S_OM2 = 20
-S_OM3 = 21
-S_OM4 = 22
-S_TFINAL = 23
-S_MISS = 24
-S_MINMISS = 25
-S_MAXSPEED = 26
-S_MAXRATE = 27
-S_OMIN = 28
-S_OMAX = 29
-S_ENERGY = 30
-NS = 31
-
-# ---- layout of I (model indices, shared by all runs) -------------------------------------------
-I_QPOS, I_QVEL, I_QVR1, I_QPR1, I_MOCAP, I_BODY = 0, 1, 2, 6, 10, 11
-NI = 12
-
-THRUST_CODES = {"norm": 0, "projection": 1}
-FF_CODES = {"none": 0, "velocity": 1, "difference": 2}
-ATT_CODES = {"exact": 0, "paper": 1}
-LIMIT_CODES = {"command": 0, "state": 1, "off": 2}
-SPEED_CODES = {"schedule": 0, "constant": 1, "measured": 2}
-STARTUP_CODES = {"velocity_ramp": 0, "none": 1}
-
-NCOL = 39  # quadsim.log.CSV_COLUMNS
+NP = P.PL + scenario.PL_SIZE
+NS = len(S)
+NI = len(I)
 
 
 def pack(cfg: Config) -> np.ndarray:
-    """One run's parameter row (NP,) for the kernels."""
+    """One run's parameter row (NP,) for the kernels (layout :data:`quadsim.layout.P`)."""
     from quadsim.disturbance import hold_steps
 
     q, c, gd, sp = cfg.quad, cfg.control, cfg.guidance, cfg.sim
-    p = np.zeros(NP)
+    vpi = LoopGains.pi_from_bandwidth(c.omega_p, c.zeta_p)
+    vpd = LoopGains.pd_from_bandwidth(c.omega_s, c.zeta_s)
     vals = {
-        "M": q.mass_kg, "L": q.arm_m, "B": q.b, "DRAG": q.d, "JX": q.jx, "JY": q.jy, "JZ": q.jz,
-        "JV": q.jv, "KX": q.kx, "KY": q.ky, "KZ": q.kz, "G": q.g,
-        "PHYS": 1.0 if q.actuators == "physical" else 0.0, "OMAX2": q.omega_max_radps**2,
-        "KPP": LoopGains.pi_from_bandwidth(c.omega_p, c.zeta_p).kp,
-        "KPI": LoopGains.pi_from_bandwidth(c.omega_p, c.zeta_p).ki_or_kd,
-        "KSP": LoopGains.pd_from_bandwidth(c.omega_s, c.zeta_s).kp,
-        "KSD": LoopGains.pd_from_bandwidth(c.omega_s, c.zeta_s).ki_or_kd,
-        "AW": 1.0 if c.antiwindup else 0.0, "GFF": 1.0 if c.gravity_ff else 0.0, "THRUST": THRUST_CODES[c.thrust],
-        "FF": FF_CODES[c.feedforward], "ATT": ATT_CODES[c.attitude_model],
-        "LIMITS": LIMIT_CODES[c.limits], "VLIM": c.vel_limit_mps, "RLIM": c.rate_limit_radps,
-        "TILT": math.radians(c.tilt_max_deg),
-        "LAW": guidance.LAW_CODES[gd.law], "PNG": gd.pn_gain, "LOS": guidance.LOS_CODES[gd.los],
-        "AERO": guidance.AERO_CODES[gd.aero_angles], "SPMODE": SPEED_CODES[gd.speed_mode],
-        "SPEED": gd.speed_mps, "ACCEL": gd.accel_mps2, "NOROOT": guidance.NO_ROOT_CODES[gd.lhg_no_root],
-        "STARTUP": STARTUP_CODES[gd.startup], "VPE": gd.v_pe_mps, "TE": gd.t_e_s,
-        "DT": sp.control_dt_s, "TMAX": sp.t_max_s, "CAPTURE": sp.capture_m, "DIVERGE": sp.divergence_m,
+        "KPP": vpi.kp, "KPI": vpi.ki_or_kd, "KSP": vpd.kp, "KSD": vpd.ki_or_kd,
+        "AW": float(c.antiwindup), "GFF": float(c.gravity_ff),
+        "THRUST": code(THRUST, c.thrust, "control.thrust"),
+        "FF": code(FF, c.feedforward, "control.feedforward"),
+        "ATT": code(ATT, c.attitude_model, "control.attitude_model"),
+        "LIMITS": code(LIMITS, c.limits, "control.limits"), "VLIM": c.vel_limit_mps,
+        "RLIM": c.rate_limit_radps, "TILT": math.radians(c.tilt_max_deg),
+        "LAW": code(LAW, gd.law, "guidance.law"), "PNG": gd.pn_gain, "LOS": code(LOS, gd.los, "guidance.los"),
+        "AERO": code(AERO, gd.aero_angles, "guidance.aero_angles"),
+        "SPMODE": code(SPEED, gd.speed_mode, "guidance.speed_mode"), "SPEED": gd.speed_mps,
+        "ACCEL": gd.accel_mps2, "NOROOT": code(NO_ROOT, gd.lhg_no_root, "guidance.lhg_no_root"),
+        "STARTUP": code(STARTUP, gd.startup, "guidance.startup"), "VPE": gd.v_pe_mps, "TE": gd.t_e_s,
+        "DT": sp.control_dt_s, "TMAX": sp.t_max_s, "KMAX": float(log_rows_needed(cfg)),
+        "CAPTURE": sp.capture_m, "DIVERGE": sp.divergence_m,
         "HOLD": float(hold_steps(cfg.disturbance, sp.control_dt_s)),
-        "LHGSPD": 1.0 if gd.lhg_speed == "design" else 0.0,
+        "LHGSPD": code(LHG_SPEED, gd.lhg_speed, "guidance.lhg_speed"),
     }
-    for k, v in vals.items():
-        p[globals()[f"P_{k}"]] = v
-    p[P_CPHI], p[P_CTH], p[P_CPSI] = q.rot_damping
-    p[P_SP1 : P_SP1 + 4] = q.spin_sign
-    p[P_PL:] = scenario.platform_vector(cfg.platform)
+    p = np.zeros(NP)
+    p[:NV] = plant.vehicle_row(q)
+    for name in P._fields[NV:-1]:  # after the vehicle block, every field but PL (the platform vector)
+        p[getattr(P, name)] = vals[name]
+    p[P.PL:] = scenario.platform_vector(cfg.platform)
     return p
 
 
 def initial_state(n: int) -> np.ndarray:
     """S rows of runs that have not started."""
     s = np.zeros((n, NS))
-    s[:, S_MINMISS] = np.inf
-    s[:, S_OMIN] = np.inf
-    s[:, S_OMAX] = -np.inf
-    s[:, S_TFINAL] = np.nan
-    s[:, S_MISS] = np.nan
+    s[:, S.MINMISS] = np.inf
+    s[:, S.OMIN] = np.inf
+    s[:, S.OMAX] = -np.inf
+    s[:, S.TFINAL] = np.nan
+    s[:, S.MISS] = np.nan
     return s
 
 
 def model_indices(idx) -> np.ndarray:  # noqa: ANN001 - quadsim.model.ModelIndex
     """The I vector of a ModelIndex."""
     a = np.zeros(NI, dtype=np.int64)
-    a[I_QPOS], a[I_QVEL] = idx.qpos_root, idx.qvel_root
-    a[I_QVR1 : I_QVR1 + 4] = idx.qvel_rotor
-    a[I_QPR1 : I_QPR1 + 4] = idx.qpos_rotor
-    a[I_MOCAP], a[I_BODY] = idx.mocap_platform, idx.body_quad
+    a[I.QPOS], a[I.QVEL] = idx.qpos_root, idx.qvel_root
+    a[I.QVR1 : I.QVR1 + 4] = idx.qvel_rotor
+    a[I.QPR1 : I.QPR1 + 4] = idx.qpos_rotor
+    a[I.MOCAP], a[I.BODY] = idx.mocap_platform, idx.body_quad
     return a
 
 
-@njit(cache=True)
-def _speed_cmd(P: np.ndarray, t: float, speed: float) -> float:
+def log_rows_needed(cfg: Config) -> int:
+    """Rows of a full log: one per control step from t = 0 to t_max inclusive (also the most decisions
+    a run makes: ``P.KMAX``)."""
+    return int(math.ceil(cfg.sim.t_max_s / cfg.sim.control_dt_s - 1e-9)) + 1
+
+
+# ---- stages ---------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _speed_cmd(p: np.ndarray, t: float, speed: float) -> float:
     """v_C of Eqs. 37-38 at time t: the Sec. 8 ramp, then the configured reading."""
-    vpe, te = P[P_VPE], P[P_TE]
-    tt = t + P[P_DT]  # the command acts over [t, t + dt]
+    vpe, te = p[P.VPE], p[P.TE]
+    tt = t + p[P.DT]  # the command acts over [t, t + dt]
     t0 = 0.0
-    if P[P_STARTUP] == 0.0:
+    if p[P.STARTUP] == STARTUP.velocity_ramp:
         if tt < te:
             return vpe * tt / te
         t0 = te
-    mode = P[P_SPMODE]
-    if mode == 0.0:
-        return min(P[P_SPEED], vpe + P[P_ACCEL] * (tt - t0))
-    if mode == 1.0:
-        return P[P_SPEED]
+    mode = p[P.SPMODE]
+    if mode == SPEED.schedule:
+        return min(p[P.SPEED], vpe + p[P.ACCEL] * (tt - t0))
+    if mode == SPEED.constant:
+        return p[P.SPEED]
     return max(speed, vpe)
+
+
+@njit(cache=True, inline="always")
+def _platform(p, k, t, ptab, i):  # noqa: ANN001
+    """Point T at decision k: (x, y, z, vx, vy, vz, yaw), from the path or the run's table row."""
+    if p[P.PL + scenario.PL.PATH] == PATH.table:
+        row_t = ptab[0 if ptab.shape[0] == 1 else i, min(k, ptab.shape[1] - 1)]
+        return row_t[0], row_t[1], row_t[2], row_t[3], row_t[4], row_t[5], row_t[6]
+    return scenario.platform_s(t, p[P.PL:])
+
+
+@njit(cache=True, inline="always")
+def _observe(p, s, t, x, y, z, vx, vy, vz, wp, wq, wr, qn, miss):  # noqa: ANN001
+    """The run's status at this decision (metrics of a finite state recorded in s)."""
+    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    rate = math.sqrt(wp * wp + wq * wq + wr * wr)
+    finite = math.isfinite(x + y + z + vx + vy + vz + wp + wq + wr + qn) and qn > 0.0
+    if not finite or math.sqrt(x * x + y * y + z * z) > p[P.DIVERGE]:
+        return ST.DIVERGED, speed
+    s[S.MINMISS] = min(s[S.MINMISS], miss)
+    s[S.MAXSPEED] = max(s[S.MAXSPEED], speed)
+    s[S.MAXRATE] = max(s[S.MAXRATE], rate)
+    if miss < p[P.CAPTURE]:
+        return ST.CAPTURED, speed
+    if t >= p[P.TMAX] - 1e-9 * p[P.DT]:
+        return ST.TIMEOUT, speed
+    return ST.RUNNING, speed
+
+
+@njit(cache=True, inline="always")
+def _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,  # noqa: ANN001
+              xt, yt, zt, vtx, vty, vtz, dt):
+    """Eqs. 25-38 (and PN): the velocity command (world, m/s) and LHG's intercept point (NaN else)."""
+    ix = iy = iz = math.nan
+    v_c = _speed_cmd(p, t, speed)
+    s[S.VC] = v_c
+    law = p[P.LAW]
+    if law == LAW.bpg:
+        vcx, vcy, vcz = guidance.bpg_s(rx, ry, rz, vx, vy, vz, phi, theta, psi, v_c, int(p[P.LOS]),
+                                       int(p[P.AERO]))
+    elif law == LAW.lhg:
+        v_tri = max(v_c, p[P.SPEED]) if p[P.LHGSPD] == LHG_SPEED.design else v_c
+        vcx, vcy, vcz, tgo = guidance.lhg_s(-rx, -ry, -rz, vtx, vty, vtz, v_tri, p[P.LOS] == LOS.coherent,
+                                            int(p[P.NOROOT]))
+        if v_tri != v_c:  # the triangle's direction, flown at the current speed (Eq. 38)
+            vcx, vcy, vcz = vcx * v_c / v_tri, vcy * v_c / v_tri, vcz * v_c / v_tri
+        ix, iy, iz = xt + vtx * tgo, yt + vty * tgo, zt + vtz * tgo
+    else:  # proportional navigation
+        if s[S.NCTRL] == 0.0:
+            ux, uy, uz = rx / miss, ry / miss, rz / miss
+        else:
+            ux, uy, uz = guidance.pn_s(rx, ry, rz, vtx - vx, vty - vy, vtz - vz, s[S.PNX], s[S.PNY], s[S.PNZ],
+                                       p[P.PNG], dt)
+        s[S.PNX], s[S.PNY], s[S.PNZ] = ux, uy, uz
+        vcx, vcy, vcz = v_c * ux, v_c * uy, v_c * uz
+    if p[P.LIMITS] == LIMITS.command:
+        vcx, vcy, vcz = ctl.clip3_s(vcx, vcy, vcz, p[P.VLIM])
+    return vcx, vcy, vcz, ix, iy, iz
+
+
+@njit(cache=True, inline="always")
+def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, cphi, cth, first, dt):  # noqa: ANN001
+    """Eqs. 39-42 and 17-22: (phi_d, theta_d, psi_d, thrust N, tilt limit acted)."""
+    ffx = ffy = ffz = 0.0
+    if p[P.FF] != FF.none and not first:
+        ffx = (vcx - s[S.VCPX]) / dt
+        ffy = (vcy - s[S.VCPY]) / dt
+        ffz = (vcz - s[S.VCPZ]) / dt
+    m = p[P.M]
+    upx, upy, upz = ctl.velocity_pi_s(vx, vy, vz, vcx, vcy, vcz, s[S.INTX], s[S.INTY], s[S.INTZ], ffx, ffy, ffz,
+                                      p[P.KPP], p[P.KPI], p[P.KX] / m, p[P.KY] / m, p[P.KZ] / m, p[P.G] * p[P.GFF])
+    phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, 0.0, 10.0)
+    phi_d, theta_d, saturated = ctl.tilt_limit_s(phi_d, theta_d, p[P.TILT])
+    u_f = ctl.collective_s(p[P.THRUST], unorm, upz, cphi, cth)
+    return phi_d, theta_d, 0.0, m * u_f, saturated
+
+
+@njit(cache=True, inline="always")
+def _attitude_loop(p, s, om, phi, theta, psi, sphi, cphi, sth, cth, wp, wq, wr,  # noqa: ANN001
+                   phi_d, theta_d, psi_d, first, dt):
+    """Eqs. 43-46: (tau_x, tau_y, tau_z N m, rate limit acted, dphi_d, dth_d, dpsi_d)."""
+    dphi_d = dth_d = dpsi_d = 0.0
+    aphi = ath = apsi = 0.0
+    if p[P.FF] == FF.difference and not first:
+        dphi_d = (phi_d - s[S.APHI]) / dt
+        dth_d = (theta_d - s[S.ATH]) / dt
+        dpsi_d = ctl.wrap_s(psi_d - s[S.APSI]) / dt
+        if s[S.NCTRL] >= 2.0:
+            aphi = (dphi_d - s[S.DPHI]) / dt
+            ath = (dth_d - s[S.DTH]) / dt
+            apsi = (dpsi_d - s[S.DPSI]) / dt
+    if p[P.ATT] == ATT.paper:
+        ephi_r, eth_r, epsi_r = wp, wq, wr  # the paper: Euler rates taken as body rates
+    else:
+        ephi_r, eth_r, epsi_r = frames.euler_rates_sc_s(sphi, cphi, cth, sth, wp, wq, wr)
+    kp, kd = p[P.KSP], p[P.KSD]
+    rphi = ctl.rate_command_s(kp, kd, phi_d - phi, dphi_d)
+    rth = ctl.rate_command_s(kp, kd, theta_d - theta, dth_d)
+    rpsi = ctl.rate_command_s(kp, kd, ctl.wrap_s(psi_d - psi), dpsi_d)
+    limited = False
+    if p[P.LIMITS] == LIMITS.command:
+        lim = p[P.RLIM]
+        limited = abs(rphi) > lim or abs(rth) > lim
+        rphi, rth, rpsi = ctl.clip3_s(rphi, rth, rpsi, lim)
+    ax = aphi + kd * (rphi - ephi_r)
+    ay = ath + kd * (rth - eth_r)
+    az = apsi + kd * (rpsi - epsi_r)
+    jx, jy, jz, jv = p[P.JX], p[P.JY], p[P.JZ], p[P.JV]
+    if p[P.ATT] == ATT.paper:
+        omega_e = om[0] - om[1] + om[2] - om[3]
+        tx, ty, tz = ctl.torque_paper_s(ax, ay, az, ephi_r, eth_r, epsi_r, omega_e, jx, jy, jz, jv,
+                                        p[P.CPHI], p[P.CTH], p[P.CPSI])
+    else:
+        h = jv * (p[P.SP1] * om[0] + p[P.SP2] * om[1] + p[P.SP3] * om[2] + p[P.SP4] * om[3])
+        tx, ty, tz = ctl.torque_exact_sc_s(ax, ay, az, sphi, cphi, sth, cth, ephi_r, eth_r, epsi_r,
+                                           wp, wq, wr, h, jx, jy, jz, p[P.CPHI], p[P.CTH], p[P.CPSI])
+    return tx, ty, tz, limited, dphi_d, dth_d, dpsi_d
+
+
+@njit(cache=True, inline="always")
+def _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, idx, wr, dt):  # noqa: ANN001, N803
+    """Eqs. 13-16 inverted, the actuator mode's limits, the engine's inputs; energy metric."""
+    p = P_[i]
+    w1, w2, w3, w4 = mixer.invert_s(thrust, tx, ty, tz, p[P.B], p[P.DRAG], p[P.L])
+    phys = plant.is_physical(P_, i)
+    w1 = mixer.limit_sq_s(w1, phys, p[P.OMAX2])
+    w2 = mixer.limit_sq_s(w2, phys, p[P.OMAX2])
+    w3 = mixer.limit_sq_s(w3, phys, p[P.OMAX2])
+    w4 = mixer.limit_sq_s(w4, phys, p[P.OMAX2])
+    om[0], om[1], om[2], om[3] = plant.apply_rotors_s(P_, i, w1, w2, w3, w4, ctrl, qvel, i, idx, wr)
+    for j in range(4):
+        s[S.OM1 + j] = om[j]
+        s[S.OMIN] = min(s[S.OMIN], om[j])
+        s[S.OMAX] = max(s[S.OMAX], om[j])
+        s[S.ENERGY] += p[P.DRAG] * abs(om[j]) ** 3 * dt
+
+
+@njit(cache=True, inline="always")
+def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, dist, idx):  # noqa: ANN001
+    """The platform's mocap pose and the disturbance (force world, torque body -> world) for the period."""
+    mo = idx[I.MOCAP]
+    mocap_pos[i, mo, 0], mocap_pos[i, mo, 1], mocap_pos[i, mo, 2] = xt, yt, zt
+    mocap_quat[i, mo, 0], mocap_quat[i, mo, 1] = math.cos(0.5 * yawt), 0.0
+    mocap_quat[i, mo, 2], mocap_quat[i, mo, 3] = 0.0, math.sin(0.5 * yawt)
+    sidx = (k // int(p[P.HOLD])) % dist.shape[1]
+    bq = idx[I.BODY]
+    fx, fy, fz = dist[i, sidx, 0], dist[i, sidx, 1], dist[i, sidx, 2]
+    twx, twy, twz = frames.rotate_s(qw, qx, qy, qz, dist[i, sidx, 3], dist[i, sidx, 4], dist[i, sidx, 5])
+    xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2] = fx, fy, fz
+    xfrc[i, bq, 3], xfrc[i, bq, 4], xfrc[i, bq, 5] = twx, twy, twz
+
+
+@njit(cache=True, inline="always")
+def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd, icpt, miss, qpos, i, idx):  # noqa: ANN001
+    """One row of the trajectory (quadsim.layout.LOG); vectors come as tuples."""
+    row[LOG.t] = t
+    row[LOG.x], row[LOG.y], row[LOG.z] = pos
+    row[LOG.vx], row[LOG.vy], row[LOG.vz] = vel
+    row[LOG.phi], row[LOG.theta], row[LOG.psi] = euler
+    row[LOG.xT], row[LOG.yT], row[LOG.zT] = pos_t
+    for j in range(4):
+        row[LOG.omega1 + j] = om[j]
+    row[LOG.qw], row[LOG.qx], row[LOG.qy], row[LOG.qz] = quat
+    row[LOG.p], row[LOG.q], row[LOG.r] = rates
+    row[LOG.vxT], row[LOG.vyT], row[LOG.vzT] = vel_t
+    row[LOG.yawT] = yawt
+    row[LOG.vcx], row[LOG.vcy], row[LOG.vcz] = vcmd
+    row[LOG.xI], row[LOG.yI], row[LOG.zI] = icpt
+    row[LOG.miss] = miss
+    for j in range(4):
+        row[LOG.rot1 + j] = qpos[i, idx[I.QPR1 + j]]
 
 
 _NO_TABLE = np.zeros((1, 1, 7))
 
 
 @njit(cache=True)
-def control_step(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, do_log, logbuf):
+def control_step(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I_, do_log, logbuf):  # noqa: N803
     """Advance every RUNNING run by one control decision at its time t = K dt.
 
     Reads the engine state of each run, records metrics (and a log row when ``do_log``), ends runs
@@ -217,217 +325,82 @@ def control_step(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, d
     mocap_pos (N, nmocap, 3), mocap_quat (N, nmocap, 4), xfrc (N, nbody, 6), dist (N, nch, 6) the
     disturbance ring read at ``(K // hold) % nch``, I (NI,) model indices, logbuf (N, T, NCOL).
     """
-    return control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, do_log, logbuf,
+    return control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I_, do_log, logbuf,
                               _NO_TABLE)
 
 
 @njit(cache=True)
-def control_step_table(P, S, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I, do_log, logbuf, ptab):
-    """:func:`control_step` with a tabulated platform path for runs whose path code is "table".
+def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I_, do_log, logbuf,  # noqa: N803
+                       ptab):
+    """:func:`control_step` with a tabulated platform path for runs whose path code is ``table``.
 
     ptab (N or 1, K, 7): (x, y, z, vx, vy, vz, yaw) of point T at control step k (quadsim.scenario.tabulate).
     """
     n_run = 0
-    nch = dist.shape[1]
     om = np.empty(4)
-    for i in range(P.shape[0]):
-        if S[i, S_STATUS] != RUNNING:
+    qa, va = I_[I.QPOS], I_[I.QVEL]
+    for i in range(P_.shape[0]):
+        s = S_[i]
+        if s[S.STATUS] != ST.RUNNING:
             continue
-        p = P[i]
-        k = int(S[i, S_K])
-        dt = p[P_DT]
+        p = P_[i]
+        k = int(s[S.K])
+        if k >= p[P.KMAX]:  # the last decision was made (the log is full): a timeout, nothing recorded
+            s[S.STATUS] = ST.TIMEOUT
+            continue
+        dt = p[P.DT]
         t = k * dt
-        qa, va = I[I_QPOS], I[I_QVEL]
-        if p[P_LIMITS] == 1.0:  # the Sec. 8 limits read as limits on the state
-            for j in range(3):
-                qvel[i, va + j] = max(-p[P_VLIM], min(p[P_VLIM], qvel[i, va + j]))
-                qvel[i, va + 3 + j] = max(-p[P_RLIM], min(p[P_RLIM], qvel[i, va + 3 + j]))
+        if p[P.LIMITS] == LIMITS.state:
+            ctl.state_limits_s(qvel, i, va, p[P.VLIM], p[P.RLIM])
         x, y, z = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
         qw, qx, qy, qz = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
         qn = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         vx, vy, vz = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
         wp, wq, wr = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
-        if p[P_PL + scenario.PL_PATH] == 4.0:
-            row_t = ptab[0 if ptab.shape[0] == 1 else i, min(k, ptab.shape[1] - 1)]
-            xt, yt, zt, vtx, vty, vtz, yawt = row_t[0], row_t[1], row_t[2], row_t[3], row_t[4], row_t[5], row_t[6]
-        else:
-            xt, yt, zt, vtx, vty, vtz, yawt = scenario.platform_s(t, p[P_PL:])
+        xt, yt, zt, vtx, vty, vtz, yawt = _platform(p, k, t, ptab, i)
         rx, ry, rz = xt - x, yt - y, zt - z
         miss = math.sqrt(rx * rx + ry * ry + rz * rz)
-        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        rate = math.sqrt(wp * wp + wq * wq + wr * wr)
-        status = RUNNING
-        finite = math.isfinite(x + y + z + vx + vy + vz + wp + wq + wr + qn) and qn > 0.0
-        if not finite or math.sqrt(x * x + y * y + z * z) > p[P_DIVERGE]:
-            status = DIVERGED
-        else:
+        status, speed = _observe(p, s, t, x, y, z, vx, vy, vz, wp, wq, wr, qn, miss)
+        if status != ST.DIVERGED:
             qw, qx, qy, qz = qw / qn, qx / qn, qy / qn, qz / qn
-            S[i, S_MINMISS] = min(S[i, S_MINMISS], miss)
-            S[i, S_MAXSPEED] = max(S[i, S_MAXSPEED], speed)
-            S[i, S_MAXRATE] = max(S[i, S_MAXRATE], rate)
-            if miss < p[P_CAPTURE]:
-                status = CAPTURED
-            elif t >= p[P_TMAX] - 1e-9 * dt:
-                status = TIMEOUT
         phi, theta, psi, sphi, cphi, sth, cth = frames.euler321_sc_from_quat_s(qw, qx, qy, qz)
 
         vcx = vcy = vcz = math.nan
         ix = iy = iz = math.nan
         for j in range(4):
-            om[j] = S[i, S_OM1 + j]
-        if status == RUNNING:
-            # ---- guidance -------------------------------------------------------------------
-            v_c = _speed_cmd(p, t, speed)
-            S[i, S_VC] = v_c
-            law = p[P_LAW]
-            if law == 0.0:
-                vcx, vcy, vcz = guidance.bpg_s(rx, ry, rz, vx, vy, vz, phi, theta, psi, v_c,
-                                               int(p[P_LOS]), int(p[P_AERO]))
-            elif law == 1.0:
-                v_tri = max(v_c, p[P_SPEED]) if p[P_LHGSPD] == 1.0 else v_c
-                vcx, vcy, vcz, tgo = guidance.lhg_s(-rx, -ry, -rz, vtx, vty, vtz, v_tri, p[P_LOS] == 0.0,
-                                                    int(p[P_NOROOT]))
-                if v_tri != v_c:  # the triangle's direction, flown at the current speed (Eq. 38)
-                    vcx, vcy, vcz = vcx * v_c / v_tri, vcy * v_c / v_tri, vcz * v_c / v_tri
-                ix, iy, iz = xt + vtx * tgo, yt + vty * tgo, zt + vtz * tgo
-            else:
-                if S[i, S_NCTRL] == 0.0:
-                    ux, uy, uz = rx / miss, ry / miss, rz / miss
-                else:
-                    ux, uy, uz = guidance.pn_s(rx, ry, rz, vtx - vx, vty - vy, vtz - vz, S[i, S_PNX],
-                                               S[i, S_PNY], S[i, S_PNZ], p[P_PNG], dt)
-                S[i, S_PNX], S[i, S_PNY], S[i, S_PNZ] = ux, uy, uz
-                vcx, vcy, vcz = v_c * ux, v_c * uy, v_c * uz
-            if p[P_LIMITS] == 0.0:
-                lim = p[P_VLIM]
-                vcx, vcy, vcz = max(-lim, min(lim, vcx)), max(-lim, min(lim, vcy)), max(-lim, min(lim, vcz))
-
-            # ---- primary loop, Eq. 40 -----------------------------------------------------------
-            first = S[i, S_NCTRL] == 0.0
-            ffx = ffy = ffz = 0.0
-            if p[P_FF] >= 1.0 and not first:
-                ffx = (vcx - S[i, S_VCPX]) / dt
-                ffy = (vcy - S[i, S_VCPY]) / dt
-                ffz = (vcz - S[i, S_VCPZ]) / dt
-            m = p[P_M]
-            upx, upy, upz = ctl.velocity_pi_s(vx, vy, vz, vcx, vcy, vcz, S[i, S_INTX], S[i, S_INTY],
-                                              S[i, S_INTZ], ffx, ffy, ffz, p[P_KPP], p[P_KPI],
-                                              p[P_KX] / m, p[P_KY] / m, p[P_KZ] / m, p[P_G] * p[P_GFF])
-            phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, 0.0, 10.0)
-            tilt = p[P_TILT]
-            saturated = abs(phi_d) > tilt or abs(theta_d) > tilt
-            phi_d, theta_d = max(-tilt, min(tilt, phi_d)), max(-tilt, min(tilt, theta_d))
-            psi_d = 0.0
-            if p[P_THRUST] == 0.0:
-                u_f = unorm
-            else:
-                den = cphi * cth
-                u_f = upz / den if abs(den) > 1e-3 else upz / math.copysign(1e-3, den)
-            thrust = m * u_f
-
-            # ---- secondary loop, Eqs. 45-46 ----------------------------------------------------
-            dphi_d = dth_d = dpsi_d = 0.0
-            aphi = ath = apsi = 0.0
-            if p[P_FF] == 2.0 and not first:
-                dphi_d = (phi_d - S[i, S_APHI]) / dt
-                dth_d = (theta_d - S[i, S_ATH]) / dt
-                dpsi_d = ctl.wrap_s(psi_d - S[i, S_APSI]) / dt
-                if S[i, S_NCTRL] >= 2.0:
-                    aphi = (dphi_d - S[i, S_DPHI]) / dt
-                    ath = (dth_d - S[i, S_DTH]) / dt
-                    apsi = (dpsi_d - S[i, S_DPSI]) / dt
-            if p[P_ATT] == 1.0:
-                ephi_r, eth_r, epsi_r = wp, wq, wr  # the paper: Euler rates taken as body rates
-            else:
-                ephi_r, eth_r, epsi_r = frames.euler_rates_sc_s(sphi, cphi, cth, sth, wp, wq, wr)
-            # PD of Eq. 46 written as K_sd (rate_d - rate), rate_d = (K_sp / K_sd) e_s + x_sd_dot, so
-            # that the 5 rad/s limit can act on the commanded rate ("command" reading).
-            kp, kd = p[P_KSP], p[P_KSD]
-            rphi = kp / kd * (phi_d - phi) + dphi_d
-            rth = kp / kd * (theta_d - theta) + dth_d
-            rpsi = kp / kd * ctl.wrap_s(psi_d - psi) + dpsi_d
-            if p[P_LIMITS] == 0.0:
-                lim = p[P_RLIM]
-                saturated = saturated or abs(rphi) > lim or abs(rth) > lim
-                rphi, rth, rpsi = max(-lim, min(lim, rphi)), max(-lim, min(lim, rth)), max(-lim, min(lim, rpsi))
-            # Eq. 40's integral, advanced after u_p was formed; with anti-windup the horizontal
-            # components hold while the attitude loop cannot follow (tilt or rate limit active).
-            if not (saturated and p[P_AW] == 1.0):
-                S[i, S_INTX] += (vcx - vx) * dt
-                S[i, S_INTY] += (vcy - vy) * dt
-            S[i, S_INTZ] += (vcz - vz) * dt
-            ax = aphi + kd * (rphi - ephi_r)
-            ay = ath + kd * (rth - eth_r)
-            az = apsi + kd * (rpsi - epsi_r)
-            jx, jy, jz, jv = p[P_JX], p[P_JY], p[P_JZ], p[P_JV]
-            if p[P_ATT] == 1.0:
-                omega_e = om[0] - om[1] + om[2] - om[3]
-                tx, ty, tz = ctl.torque_paper_s(ax, ay, az, ephi_r, eth_r, epsi_r, omega_e, jx, jy, jz, jv,
-                                                p[P_CPHI], p[P_CTH], p[P_CPSI])
-            else:
-                h = jv * (p[P_SP1] * om[0] + p[P_SP2] * om[1] + p[P_SP3] * om[2] + p[P_SP4] * om[3])
-                tx, ty, tz = ctl.torque_exact_sc_s(ax, ay, az, sphi, cphi, sth, cth, ephi_r, eth_r, epsi_r,
-                                                   wp, wq, wr, h, jx, jy, jz, p[P_CPHI], p[P_CTH], p[P_CPSI])
-
-            # ---- mixer, Eqs. 13-16 inverted -----------------------------------------------------
-            w = mixer.invert_s(thrust, tx, ty, tz, p[P_B], p[P_DRAG], p[P_L])
-            phys = p[P_PHYS] == 1.0
-            for j in range(4):
-                wj = mixer.limit_sq_s(w[j], phys, p[P_OMAX2])
-                ctrl[i, j] = p[P_B] * wj
-                om[j] = mixer.signed_sqrt_s(wj)
-                qvel[i, I[I_QVR1 + j]] = p[P_SP1 + j] * om[j] - wr
-                S[i, S_OM1 + j] = om[j]
-                S[i, S_OMIN] = min(S[i, S_OMIN], om[j])
-                S[i, S_OMAX] = max(S[i, S_OMAX], om[j])
-                S[i, S_ENERGY] += p[P_DRAG] * abs(om[j]) ** 3 * dt
-
-            # ---- platform pose and disturbance for the coming period ----------------------------
-            mo = I[I_MOCAP]
-            mocap_pos[i, mo, 0], mocap_pos[i, mo, 1], mocap_pos[i, mo, 2] = xt, yt, zt
-            mocap_quat[i, mo, 0], mocap_quat[i, mo, 1] = math.cos(0.5 * yawt), 0.0
-            mocap_quat[i, mo, 2], mocap_quat[i, mo, 3] = 0.0, math.sin(0.5 * yawt)
-            sidx = (k // int(p[P_HOLD])) % nch
-            bq = I[I_BODY]
-            fx, fy, fz = dist[i, sidx, 0], dist[i, sidx, 1], dist[i, sidx, 2]
-            twx, twy, twz = frames.rotate_s(qw, qx, qy, qz, dist[i, sidx, 3], dist[i, sidx, 4], dist[i, sidx, 5])
-            xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2] = fx, fy, fz
-            xfrc[i, bq, 3], xfrc[i, bq, 4], xfrc[i, bq, 5] = twx, twy, twz
-
-            S[i, S_VCPX], S[i, S_VCPY], S[i, S_VCPZ] = vcx, vcy, vcz
-            S[i, S_APHI], S[i, S_ATH], S[i, S_APSI] = phi_d, theta_d, psi_d
-            S[i, S_DPHI], S[i, S_DTH], S[i, S_DPSI] = dphi_d, dth_d, dpsi_d
-            S[i, S_NCTRL] += 1.0
-            S[i, S_K] = k + 1
+            om[j] = s[S.OM1 + j]
+        if status == ST.RUNNING:
+            first = s[S.NCTRL] == 0.0
+            vcx, vcy, vcz, ix, iy, iz = _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,
+                                                  xt, yt, zt, vtx, vty, vtz, dt)
+            phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, cphi, cth,
+                                                                   first, dt)
+            tx, ty, tz, rate_limited, dphi_d, dth_d, dpsi_d = _attitude_loop(
+                p, s, om, phi, theta, psi, sphi, cphi, sth, cth, wp, wq, wr, phi_d, theta_d, psi_d, first, dt)
+            # Eq. 40's integral, advanced after u_p was formed, with the anti-windup rule
+            s[S.INTX], s[S.INTY], s[S.INTZ] = ctl.integrate_s(
+                s[S.INTX], s[S.INTY], s[S.INTZ], vcx - vx, vcy - vy, vcz - vz, dt,
+                (tilted or rate_limited) and p[P.AW] == 1.0)
+            _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, I_, wr, dt)
+            _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, dist, I_)
+            s[S.VCPX], s[S.VCPY], s[S.VCPZ] = vcx, vcy, vcz
+            s[S.APHI], s[S.ATH], s[S.APSI] = phi_d, theta_d, psi_d
+            s[S.DPHI], s[S.DTH], s[S.DPSI] = dphi_d, dth_d, dpsi_d
+            s[S.NCTRL] += 1.0
+            s[S.K] = k + 1
             n_run += 1
         else:
-            S[i, S_STATUS] = status
-            S[i, S_TFINAL] = t
-            S[i, S_MISS] = miss
+            s[S.STATUS] = status
+            s[S.TFINAL] = t
+            s[S.MISS] = miss
             for j in range(4):
                 om[j] = math.nan
 
         if do_log and k < logbuf.shape[1]:
-            row = logbuf[i, k]
-            row[0] = t
-            row[1], row[2], row[3] = x, y, z
-            row[4], row[5], row[6] = vx, vy, vz
-            row[7], row[8], row[9] = phi, theta, psi
-            row[10], row[11], row[12] = xt, yt, zt
-            for j in range(4):
-                row[13 + j] = om[j]
-            row[17], row[18], row[19], row[20] = qw, qx, qy, qz
-            row[21], row[22], row[23] = wp, wq, wr
-            row[24], row[25], row[26] = vtx, vty, vtz
-            row[27] = yawt
-            row[28], row[29], row[30] = vcx, vcy, vcz
-            row[31], row[32], row[33] = ix, iy, iz
-            row[34] = miss
-            for j in range(4):
-                row[35 + j] = qpos[i, I[I_QPR1 + j]]
+            _log_row(logbuf[i, k], t, (x, y, z), (vx, vy, vz), (phi, theta, psi), (xt, yt, zt), om, (qw, qx, qy, qz),
+                     (wp, wq, wr), (vtx, vty, vtz), yawt, (vcx, vcy, vcz), (ix, iy, iz), miss, qpos, i, I_)
     return n_run
 
 
-def log_rows_needed(cfg: Config) -> int:
-    """Rows of a full log: one per control step from t = 0 to t_max inclusive."""
-    return int(math.ceil(cfg.sim.t_max_s / cfg.sim.control_dt_s - 1e-9)) + 1
+__all__ = ["NCOL", "NI", "NP", "NS", "control_step", "control_step_table", "initial_state", "log_rows_needed",
+           "model_indices", "pack"]

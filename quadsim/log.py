@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from quadsim.layout import LOG_COLUMNS
+
 # CSV column name -> (Trajectory field, component)
 _COLUMNS: list[tuple[str, str, int | None]] = [
     ("t", "t", None),
@@ -38,6 +40,9 @@ _COLUMNS: list[tuple[str, str, int | None]] = [
     *[(f"rot{j + 1}", "rotor_angle", j) for j in range(4)],
 ]
 CSV_COLUMNS = [c for c, _, _ in _COLUMNS]
+# The kernel writes its log rows in quadsim.layout.LOG, whose names are these columns in this order.
+if tuple(CSV_COLUMNS) != LOG_COLUMNS:  # pragma: no cover - a layout edit without this table's
+    raise ImportError(f"quadsim.log columns {CSV_COLUMNS} differ from quadsim.layout.LOG_COLUMNS {LOG_COLUMNS}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -48,18 +48,18 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from quadsim import plant
 from quadsim.frames import euler321_from_quat, quat_from_euler321
+from quadsim.layout import NV
+from quadsim.layout import P as V
 from quadsim.params import QuadParams
+from quadsim.plant import vehicle_row
 
 MODELS = ("newton_euler", "paper_eqs")
 ODE_INTEGRATORS = ("dp5", "solve_ivp")
 PAPER_SPIN_SIGN = (-1.0, 1.0, -1.0, 1.0)  # the spin signs that reproduce Eqs. 7-8 as printed
 
-# Layout of the packed parameter vector read by the kernels (see pack_params).
-P_M, P_L, P_B, P_D, P_JX, P_JY, P_JZ, P_JV = 0, 1, 2, 3, 4, 5, 6, 7
-P_KX, P_KY, P_KZ, P_CX, P_CY, P_CZ, P_G = 8, 9, 10, 11, 12, 13, 14
-P_S = 15  # spin signs s_1..s_4 at P_S .. P_S + 3
-N_PARAMS = 19
+N_PARAMS = NV  # the plant's parameter vector: the vehicle block of the kernels' P row (quadsim.layout)
 N_STATE = {"newton_euler": 13, "paper_eqs": 12}
 _KIND = {"newton_euler": 0, "paper_eqs": 1}
 
@@ -79,69 +79,42 @@ class ModelStates(NamedTuple):
 
 
 def pack_params(p: QuadParams, spin_sign: tuple[float, float, float, float] | None = None) -> np.ndarray:
-    """The (19,) float vector of ``p`` that the kernels read (indices ``P_*``).
+    """The (NV,) plant parameter vector of ``p`` (:func:`quadsim.plant.vehicle_row`) that the kernels read.
 
     Parameters
     ----------
     p : the vehicle (Table 1).
     spin_sign : rotor spin signs s_j (h = J_v sum s_j Omega_j); ``None`` for ``p.spin_sign``.
     """
-    s = p.spin_sign if spin_sign is None else tuple(float(v) for v in spin_sign)
-    if len(s) != 4:
-        raise ValueError(f"spin_sign = {s!r}: must have 4 entries")
-    out = np.empty(N_PARAMS)
-    out[P_M], out[P_L], out[P_B], out[P_D] = p.mass_kg, p.arm_m, p.b, p.d
-    out[P_JX], out[P_JY], out[P_JZ], out[P_JV] = p.jx, p.jy, p.jz, p.jv
-    out[P_KX], out[P_KY], out[P_KZ] = p.lin_damping
-    out[P_CX], out[P_CY], out[P_CZ] = p.rot_damping
-    out[P_G] = p.g
-    out[P_S : P_S + 4] = s
-    return out
+    return vehicle_row(p, spin_sign)
 
 
-@njit(cache=True)
-def _wrench(om: np.ndarray, prm: np.ndarray) -> tuple[float, float, float, float, float]:
-    """(thrust N, tau_x, tau_y, tau_z N m, h N m s) of signed rotor speeds (Eqs. 6, 13-16)."""
-    w1 = om[0] * abs(om[0])
-    w2 = om[1] * abs(om[1])
-    w3 = om[2] * abs(om[2])
-    w4 = om[3] * abs(om[3])
-    b, L, d = prm[P_B], prm[P_L], prm[P_D]
-    thrust = b * (w1 + w2 + w3 + w4)  # eq. (13)
-    tx = L * b * (w2 - w4)  # eq. (14)
-    ty = L * b * (w1 - w3)  # eq. (15)
-    tz = d * (-w1 + w2 - w3 + w4)  # eq. (16)
-    h = prm[P_JV] * (prm[P_S] * om[0] + prm[P_S + 1] * om[1] + prm[P_S + 2] * om[2] + prm[P_S + 3] * om[3])
-    return thrust, tx, ty, tz, h
+@njit(cache=True, inline="always")
+def _wrench(om: np.ndarray, pm: np.ndarray) -> tuple[float, float, float, float, float]:
+    """(thrust N, tau_x, tau_y, tau_z N m, h N m s) of signed rotor speeds, by the plant (Eqs. 6, 13-16)."""
+    b = pm[0, V.B]
+    thrust, tx, ty, tz = plant.wrench_s(plant.rotor_thrust_s(b, om[0]), plant.rotor_thrust_s(b, om[1]),
+                                        plant.rotor_thrust_s(b, om[2]), plant.rotor_thrust_s(b, om[3]),
+                                        b, pm[0, V.DRAG], pm[0, V.L])
+    return thrust, tx, ty, tz, plant.rotor_momentum_s(pm, 0, om[0], om[1], om[2], om[3])
 
 
 @njit(cache=True)
 def newton_euler_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
-    """Exact rigid-body derivative of one state row (13,) into ``out`` (13,); see the module docstring."""
+    """Exact rigid-body derivative of one state row (13,) into ``out`` (13,): the plant's
+    (:func:`quadsim.plant.accel_s`, :func:`quadsim.plant.quat_dot_s`) without an applied wrench."""
+    pm = prm.reshape((1, prm.size))
     qw, qx, qy, qz = x[3], x[4], x[5], x[6]
     vx, vy, vz = x[7], x[8], x[9]
     wx, wy, wz = x[10], x[11], x[12]
-    thrust, tx, ty, tz, h = _wrench(om, prm)
-    m = prm[P_M]
-    # body z in the world frame: third column of R(q)
-    bzx = 2.0 * (qx * qz + qw * qy)
-    bzy = 2.0 * (qy * qz - qw * qx)
-    bzz = 1.0 - 2.0 * (qx * qx + qy * qy)
+    thrust, tx, ty, tz, h = _wrench(om, pm)
     out[0] = vx
     out[1] = vy
     out[2] = vz
-    out[3] = -0.5 * (qx * wx + qy * wy + qz * wz)
-    out[4] = 0.5 * (qw * wx + qy * wz - qz * wy)
-    out[5] = 0.5 * (qw * wy + qz * wx - qx * wz)
-    out[6] = 0.5 * (qw * wz + qx * wy - qy * wx)
-    out[7] = (thrust * bzx - prm[P_KX] * vx) / m
-    out[8] = (thrust * bzy - prm[P_KY] * vy) / m
-    out[9] = (thrust * bzz - prm[P_KZ] * vz) / m - prm[P_G]
-    jx, jy, jz = prm[P_JX], prm[P_JY], prm[P_JZ]
-    hx, hy, hz = jx * wx, jy * wy, jz * wz + h  # body angular momentum, rotors included
-    out[10] = (tx - (wy * hz - wz * hy) - prm[P_CX] * wx) / jx
-    out[11] = (ty - (wz * hx - wx * hz) - prm[P_CY] * wy) / jy
-    out[12] = (tz - (wx * hy - wy * hx) - prm[P_CZ] * wz) / jz
+    out[3], out[4], out[5], out[6] = plant.quat_dot_s(qw, qx, qy, qz, wx, wy, wz)
+    out[7], out[8], out[9], out[10], out[11], out[12] = plant.accel_s(
+        pm, 0, 1.0 / pm[0, V.M], 1.0 / pm[0, V.JX], 1.0 / pm[0, V.JY], 1.0 / pm[0, V.JZ], qw, qx, qy, qz,
+        vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
 
 
 @njit(cache=True)
@@ -149,8 +122,9 @@ def paper_eqs_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.nd
     """Eqs. 7-12 as printed: derivative of one state row (12,) into ``out`` (12,)."""
     phi, theta, psi = x[6], x[7], x[8]
     dphi, dtheta, dpsi = x[9], x[10], x[11]
-    thrust, tx, ty, tz, h = _wrench(om, prm)
-    m = prm[P_M]
+    pm = prm.reshape((1, prm.size))
+    thrust, tx, ty, tz, h = _wrench(om, pm)
+    m = prm[V.M]
     cphi, sphi = np.cos(phi), np.sin(phi)
     cth, sth = np.cos(theta), np.sin(theta)
     cpsi, spsi = np.cos(psi), np.sin(psi)
@@ -158,17 +132,17 @@ def paper_eqs_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.nd
     out[0] = x[3]
     out[1] = x[4]
     out[2] = x[5]
-    out[3] = -prm[P_KX] / m * x[3] + u * (cpsi * sth * cphi + spsi * sphi)  # eq. (10)
-    out[4] = -prm[P_KY] / m * x[4] + u * (spsi * sth * cphi - cpsi * sphi)  # eq. (11)
-    out[5] = -prm[P_KZ] / m * x[5] - prm[P_G] + u * cth * cphi  # eq. (12)
+    out[3] = -prm[V.KX] / m * x[3] + u * (cpsi * sth * cphi + spsi * sphi)  # eq. (10)
+    out[4] = -prm[V.KY] / m * x[4] + u * (spsi * sth * cphi - cpsi * sphi)  # eq. (11)
+    out[5] = -prm[V.KZ] / m * x[5] - prm[V.G] + u * cth * cphi  # eq. (12)
     out[6] = dphi
     out[7] = dtheta
     out[8] = dpsi
-    jx, jy, jz = prm[P_JX], prm[P_JY], prm[P_JZ]
+    jx, jy, jz = prm[V.JX], prm[V.JY], prm[V.JZ]
     # With the printed spin signs h = -J_v Omega_e, so -h thetadot / J_x = +J_v thetadot Omega_e / J_x.
-    out[9] = -prm[P_CX] / jx * dphi + (jy - jz) / jx * dpsi * dtheta - h / jx * dtheta + tx / jx  # eq. (7)
-    out[10] = -prm[P_CY] / jy * dtheta + (jz - jx) / jy * dpsi * dphi + h / jy * dphi + ty / jy  # eq. (8)
-    out[11] = -prm[P_CZ] / jz * dpsi + (jx - jy) / jz * dtheta * dphi + tz / jz  # eq. (9)
+    out[9] = -prm[V.CPHI] / jx * dphi + (jy - jz) / jx * dpsi * dtheta - h / jx * dtheta + tx / jx  # eq. (7)
+    out[10] = -prm[V.CTH] / jy * dtheta + (jz - jx) / jy * dpsi * dphi + h / jy * dphi + ty / jy  # eq. (8)
+    out[11] = -prm[V.CPSI] / jz * dpsi + (jx - jy) / jz * dtheta * dphi + tz / jz  # eq. (9)
 
 
 @njit(cache=True)

@@ -224,6 +224,7 @@ LIMIT_READINGS = ("command", "state", "off")
 ATTITUDE_MODELS = ("exact", "paper")
 DISTRIBUTIONS = ("uniform", "normal", "bang")
 STARTUPS = ("velocity_ramp", "none")
+LHG_SPEEDS = ("current", "design")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -279,7 +280,7 @@ class GuidanceParams:
         _choice("guidance", "aero_angles", self.aero_angles, AERO_ANGLE_READINGS)
         _choice("guidance", "speed_mode", self.speed_mode, SPEED_MODES)
         _choice("guidance", "lhg_no_root", self.lhg_no_root, NO_ROOT_READINGS)
-        _choice("guidance", "lhg_speed", self.lhg_speed, ("current", "design"))
+        _choice("guidance", "lhg_speed", self.lhg_speed, LHG_SPEEDS)
         _choice("guidance", "startup", self.startup, STARTUPS)
         _positive("guidance", pn_gain=self.pn_gain, speed_mps=self.speed_mps, v_pe_mps=self.v_pe_mps,
                   t_e_s=self.t_e_s, accel_mps2=self.accel_mps2)

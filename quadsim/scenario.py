@@ -25,42 +25,41 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
+from quadsim.layout import PATH, code, layout
 from quadsim.params import PlatformParams
 
-PATH_CODES = {"racetrack": 0, "line": 1, "circle": 2, "static": 3, "table": 4}
-
-# Layout of the platform part of the per-run parameter vector (see quadsim.kernel).
-PL_PATH, PL_V, PL_X0, PL_Y0, PL_Z0, PL_HEADING, PL_H, PL_RHO, PL_PI = range(9)
-PL_SIZE = 9
+# Layout of the platform part of the per-run parameter vector (P[P.PL:] in quadsim.kernel).
+PL = layout("PL", ("PATH", "V", "X0", "Y0", "Z0", "HEADING", "H", "RHO", "PI"))
+PL_SIZE = len(PL)
 
 
 def platform_vector(pp: PlatformParams) -> np.ndarray:
-    """The platform's numbers as the float vector the compiled kernels read (layout PL_*)."""
+    """The platform's numbers as the float vector the compiled kernels read (layout PL)."""
     v = np.zeros(PL_SIZE)
-    v[PL_PATH] = PATH_CODES[pp.path]
-    v[PL_V] = pp.speed_mps
-    v[PL_X0], v[PL_Y0], v[PL_Z0] = pp.start_m
-    v[PL_HEADING] = math.radians(pp.heading_deg)
-    v[PL_H] = pp.track_h_m
-    v[PL_RHO] = pp.track_rho_m
-    v[PL_PI] = pp.pi
+    v[PL.PATH] = code(PATH, pp.path, "platform.path")
+    v[PL.V] = pp.speed_mps
+    v[PL.X0], v[PL.Y0], v[PL.Z0] = pp.start_m
+    v[PL.HEADING] = math.radians(pp.heading_deg)
+    v[PL.H] = pp.track_h_m
+    v[PL.RHO] = pp.track_rho_m
+    v[PL.PI] = pp.pi
     return v
 
 
 @njit(cache=True)
 def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
-    """Point T at time t (s): (x, y, z, vx, vy, vz, yaw), m, m/s, rad; pl laid out as PL_*."""
-    code = int(pl[PL_PATH])
-    v = pl[PL_V]
-    x0, y0, z0 = pl[PL_X0], pl[PL_Y0], pl[PL_Z0]
-    hx, hy = math.cos(pl[PL_HEADING]), math.sin(pl[PL_HEADING])  # heading unit vector
+    """Point T at time t (s): (x, y, z, vx, vy, vz, yaw), m, m/s, rad; pl laid out as PL."""
+    path = pl[PL.PATH]
+    v = pl[PL.V]
+    x0, y0, z0 = pl[PL.X0], pl[PL.Y0], pl[PL.Z0]
+    hx, hy = math.cos(pl[PL.HEADING]), math.sin(pl[PL.HEADING])  # heading unit vector
     lx, ly = -hy, hx  # its left
-    rho = pl[PL_RHO]
-    if code == 3 or v == 0.0:
-        return x0, y0, z0, 0.0, 0.0, 0.0, pl[PL_HEADING]
-    if code == 1:
-        return x0 + v * t * hx, y0 + v * t * hy, z0, v * hx, v * hy, 0.0, pl[PL_HEADING]
-    if code == 2:
+    rho = pl[PL.RHO]
+    if path == PATH.static or v == 0.0:
+        return x0, y0, z0, 0.0, 0.0, 0.0, pl[PL.HEADING]
+    if path == PATH.line:
+        return x0 + v * t * hx, y0 + v * t * hy, z0, v * hx, v * hy, 0.0, pl[PL.HEADING]
+    if path == PATH.circle:
         a = v * t / rho
         cx, cy = x0 + rho * lx, y0 + rho * ly
         px = cx - rho * math.cos(a) * lx + rho * math.sin(a) * hx
@@ -69,8 +68,8 @@ def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, fl
         vyy = v * (math.sin(a) * ly + math.cos(a) * hy)
         return px, py, z0, vxx, vyy, 0.0, math.atan2(vyy, vxx)
     # racetrack, Eqs. 23-24 closed into a loop (module docstring)
-    pi = pl[PL_PI]
-    straight = pl[PL_H] - 2.0 * rho
+    pi = pl[PL.PI]
+    straight = pl[PL.H] - 2.0 * rho
     arc = pi * rho
     s = (v * t) % (2.0 * straight + 2.0 * arc)
     if s < straight:  # T0 -> T1

@@ -1,10 +1,11 @@
-"""The loop owner: one engagement from a Config to its end (captured, timeout or diverged).
+"""One engagement from a Config to its end (captured, timeout or diverged).
 
 ``run(cfg)`` builds (or reuses) the model, puts point C at rest at the origin, draws the run's
-disturbances from ``numpy.random.Generator(PCG64(sim.seed))``, and hands the compiled loop of
-:mod:`quadsim.engine` everything it needs: on each control step :func:`quadsim.kernel.control_step`
-reads the state, sets the platform's mocap pose, runs guidance, control and the mixer and writes
-ctrl; MuJoCo then steps ``n_substeps`` times. Batched runs (:mod:`quadsim.batch`) use the same kernel.
+disturbances from ``numpy.random.Generator(PCG64(sim.seed))``, and hands the loop owner
+(:mod:`quadsim.loop`) a :class:`quadsim.engine.SingleEngine`: on each control period
+:func:`quadsim.kernel.control_step` reads the state, sets the platform's mocap pose, runs guidance,
+control and allocation and writes ctrl; MuJoCo then steps ``n_substeps`` times. Batched runs
+(:mod:`quadsim.batch`) use the same kernel and the same loop.
 """
 
 from __future__ import annotations
@@ -14,11 +15,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 
-from quadsim import disturbance, engine, kernel
+from quadsim import disturbance, engine, kernel, loop, scenario, schema
 from quadsim.config import Config
+from quadsim.layout import NCOL, PATH, S
+from quadsim.layout import P as P_
 from quadsim.log import Trajectory, from_table
 
 
@@ -35,26 +37,8 @@ class RunResult:
 
 
 def metrics_from_state(s: np.ndarray, sim_steps: int, wall_s: float) -> dict[str, Any]:
-    """The JSON metrics of one run from its final S row (quadsim.kernel layout)."""
-    status = kernel.STATUS_NAMES[int(s[kernel.S_STATUS])]
-
-    def num(v: float) -> float | None:
-        return float(v) if np.isfinite(v) else None
-
-    return {
-        "status": status,
-        "t_final_s": num(s[kernel.S_TFINAL]),
-        "miss_m": num(s[kernel.S_MISS]),
-        "min_miss_m": num(s[kernel.S_MINMISS]),
-        "max_speed_mps": num(s[kernel.S_MAXSPEED]),
-        "max_rate_radps": num(s[kernel.S_MAXRATE]),
-        "omega_min_radps": num(s[kernel.S_OMIN]),
-        "omega_max_radps": num(s[kernel.S_OMAX]),
-        "energy_j": num(s[kernel.S_ENERGY]),
-        "control_steps": int(s[kernel.S_NCTRL]),
-        "sim_steps": int(sim_steps),
-        "wall_s": float(wall_s),
-    }
+    """The JSON metrics of one run from its final S row (:func:`quadsim.schema.record_from_state`)."""
+    return schema.record_from_state(s, sim_steps, wall_s)
 
 
 def disturbance_table(cfg: Config) -> np.ndarray:
@@ -80,32 +64,20 @@ def run(cfg: Config, log: bool = True,
     """
     t0 = time.perf_counter()
     m, idx = engine.model_for(cfg.quad, cfg.sim)
-    d = mujoco.MjData(m)
-    qpos, qvel = engine.initial_qpos_qvel(m, idx)
-    d.qpos[:] = qpos
-    d.qvel[:] = qvel
+    backend = engine.SingleEngine(m, idx, cfg.sim.n_substeps)
     P = kernel.pack(cfg)[None]
     kmax = kernel.log_rows_needed(cfg)
     ptab = None
     if platform_fn is not None:
-        from quadsim import scenario
-
         ptab = scenario.tabulate(platform_fn, np.arange(kmax) * cfg.sim.control_dt_s)[None]
-        P[0, kernel.P_PL + scenario.PL_PATH] = scenario.PATH_CODES["table"]
-    S = kernel.initial_state(1)
-    I = kernel.model_indices(idx)
-    dist = disturbance_table(cfg)
-    logbuf = np.full((1, kmax, kernel.NCOL), np.nan) if log else None
-    mujoco.mj_forward(m, d)
-    steps = engine.run_loop(m, d, P, S, dist, I, logbuf, cfg.sim.n_substeps, kmax, ptab)
-    if engine.warnings_raised(d) and S[0, kernel.S_STATUS] in (kernel.RUNNING, kernel.TIMEOUT):
-        S[0, kernel.S_STATUS] = kernel.DIVERGED
-    if S[0, kernel.S_STATUS] == kernel.RUNNING:  # pragma: no cover - kmax always reaches t_max
-        S[0, kernel.S_STATUS] = kernel.TIMEOUT
-    wall = time.perf_counter() - t0
-    metrics = metrics_from_state(S[0], steps, wall)
+        P[0, P_.PL + scenario.PL.PATH] = PATH.table
+    runs = loop.Runs(P=P, S=kernel.initial_state(1), dist=disturbance_table(cfg),
+                     logbuf=np.full((1, kmax, NCOL), np.nan) if log else None, ptab=ptab)
+    loop.run_to_end(backend, runs)
+    s = loop.finish(backend, runs, 0)
+    metrics = metrics_from_state(s, loop.sim_steps(s, cfg.sim.n_substeps), time.perf_counter() - t0)
     traj = None
     if log:
-        n = int(S[0, kernel.S_NCTRL]) + 1
-        traj = from_table(logbuf[0, : min(n, kmax)])
+        n = int(s[S.NCTRL]) + 1
+        traj = from_table(runs.logbuf[0, : min(n, kmax)])
     return RunResult(metrics["status"], metrics, traj)

@@ -48,12 +48,7 @@ def bare_mj_step(integrator: str, seconds: float) -> float:
     m, idx = engine.model_for(QuadParams(), SimParams(integrator=integrator))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, idx.key_hover)
-    mujoco.mj_step(m, d, 1000)
-    steps, t0 = 0, time.perf_counter()
-    while (el := time.perf_counter() - t0) < seconds:
-        mujoco.mj_step(m, d, 1000)
-        steps += 1000
-    return steps / el
+    return engine.bare_step_rate(m, d, seconds)
 
 
 def single(repeats: int) -> tuple[float, int]:
@@ -69,20 +64,11 @@ def single(repeats: int) -> tuple[float, int]:
 
 
 def bare_batch(n: int, seconds: float) -> float:
-    from mujoco.batch import Batch
-
     from quadsim import config, engine
 
     cfg = config.build({})
     m, idx = engine.model_for(cfg.quad, cfg.sim)
-    b = Batch(m, n)
-    b.reset(keyframe=idx.key_hover)
-    b.step(nstep=5)
-    calls, t0 = 0, time.perf_counter()
-    while (el := time.perf_counter() - t0) < seconds:
-        b.step()
-        calls += 1
-    return calls * n / el
+    return engine.bare_batch_rate(m, idx.key_hover, n, seconds)
 
 
 def closed_loop(backend: str, n: int, t_max: float) -> tuple[float, float]:
@@ -103,18 +89,15 @@ def analytic_kernel(n: int, periods: int) -> float:
     """Steady-state steps/s of the analytic backend's fused kernel alone (physics + control_step of
     n running rows, no loading, no disturbance top-ups, no Python between periods)."""
     from quadsim import analytic_batch as ab
-    from quadsim import config
+    from quadsim import config, loop
 
     cfgs = [config.build({"sim.seed": i}) for i in range(n)]
     drv = ab.AnalyticDriver(n)
     drv.fill(range(n), iter(enumerate(cfgs)), lambda i, rec: None)
-    ph = drv.phys
-    args = (drv.P, drv.S, ph.qpos, ph.qvel, ph.ctrl, ph.mocap_pos, ph.mocap_quat, ph.xfrc, drv.ring.buf, ph.I,
-            drv.logbuf, ph.h, drv.nsub, drv.kmax, ph.warn)
     k = min(periods, drv.nmax)  # within the disturbance samples the rings hold
-    ab.advance_parallel(1, False, drv.nblk, *args)
+    loop.advance(drv.phys, drv.runs, 1)
     t0 = time.perf_counter()
-    ab.advance_parallel(k, False, drv.nblk, *args)
+    loop.advance(drv.phys, drv.runs, k)
     return n * k / (time.perf_counter() - t0)
 
 
@@ -134,7 +117,7 @@ def extras(quick: bool) -> dict:
     """Figures of other quadsim benchmarks, where they exist."""
     out: dict = {}
     try:
-        from quadsim import bench_engine
+        from quadsim import engine as bench_engine
     except ImportError:
         bench_engine = None
     if bench_engine is not None:

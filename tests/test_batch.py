@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from quadsim import analytic_batch as ab
-from quadsim import batch, config, disturbance, engine, kernel, ode, sim
+from quadsim import batch, config, disturbance, engine, kernel, sim
+from quadsim.layout import P
 
 # Short engagements (~0.05 s each): a static platform 3.7 m away, captured in about 0.9 s.
 SHORT = {"platform.path": "static", "platform.start_m": [3.0, 2.0, 1.0], "sim.t_max_s": 1.5}
@@ -148,25 +149,9 @@ def test_analytic_step_is_mujocos_rk4_step(scene) -> None:
     # 1 s of tumbling: round-off accumulates through the rotation (measured 2e-10)
     np.testing.assert_allclose(ana, eng, rtol=0, atol=1e-8)
     heavy = p.copy()
-    heavy[kernel.P_M] *= 1.05  # a 5 % heavier vehicle must be seen at that tolerance
+    heavy[P.M] *= 1.05  # a 5 % heavier vehicle must be seen at that tolerance
     eng, ana = _both(cfg, m, idx, 1000, heavy)
     assert np.abs(ana - eng).max() > 1e-3
-
-
-def test_analytic_accelerations_match_the_ode_module(scene) -> None:
-    cfg, _, _ = scene
-    qpos, qvel, ctrl, om, _ = _tumbling(cfg)
-    p = kernel.pack(cfg)
-    c = ctrl
-    L, db = cfg.quad.arm_m, cfg.quad.d / cfg.quad.b
-    h = cfg.quad.jv * float(np.dot(cfg.quad.spin_sign, om))
-    inv = 1.0 / np.array([cfg.quad.mass_kg, cfg.quad.jx, cfg.quad.jy, cfg.quad.jz])
-    acc = ab._accel.py_func(p[None], 0, *inv, *qpos[3:7], *qvel[:6], c.sum(), L * (c[1] - c[3]), L * (c[0] - c[2]),
-                            db * (-c[0] + c[1] - c[2] + c[3]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
-    x = np.concatenate([qpos[:7], qvel[:6]])
-    ref = ode.newton_euler_rhs(0.0, x, om, cfg.quad)
-    # two independent codings of the same closed forms: equal to round-off
-    np.testing.assert_allclose(np.array(acc), ref[7:13], rtol=1e-12, atol=1e-12)
 
 
 @pytest.fixture(scope="module")

@@ -23,12 +23,15 @@ def test_velocity_loop_follows_eq42() -> None:
     w, z, c = 31.4, 0.707, 0.01 / 2.0
     g = LoopGains.pi_from_bandwidth(w, z)
     dt, n = 1e-5, 30_000
-    x, integ = np.zeros((1, 3)), np.zeros((1, 3))
+    x, integ = np.zeros(3), (0.0, 0.0, 0.0)
     cmd = np.array([1.0, -2.0, 0.5])
     err = np.empty((n, 3))
     for k in range(n):
-        err[k] = cmd - x[0]
-        u, integ = control.velocity_pi(g, integ, x, cmd, dt, damping=np.full(3, c))
+        e = cmd - x
+        err[k] = e
+        # the kernel's own functions: Eq. 40, then its integral advanced after u_p was formed
+        u = np.array(control.velocity_pi_s(*x, *cmd, *integ, 0.0, 0.0, 0.0, g.kp, g.ki_or_kd, c, c, c, 0.0))
+        integ = control.integrate_s(*integ, *e, dt, False)
         x = x + dt * (-c * x + u)
     t = np.arange(n) * dt
     wd = w * math.sqrt(1 - z * z)
@@ -102,3 +105,33 @@ def test_wrap() -> None:
         assert -math.pi <= w <= math.pi
         np.testing.assert_allclose(math.cos(w), math.cos(a), atol=1e-12)
         np.testing.assert_allclose(math.sin(w), math.sin(a), atol=1e-12)
+
+
+def test_rate_command_is_the_pd_of_eq46() -> None:
+    # K_sd (rate_d - rate) with rate_d = (K_sp / K_sd) e + rate_ff equals K_sp e + K_sd (rate_ff - rate)
+    g = LoopGains.pd_from_bandwidth(94.2, 0.707)
+    e, ff, rate = 0.03, 0.4, -0.2
+    rd = control.rate_command_s(g.kp, g.ki_or_kd, e, ff)
+    np.testing.assert_allclose(g.ki_or_kd * (rd - rate), g.kp * e + g.ki_or_kd * (ff - rate), rtol=1e-14)
+
+
+def test_limits_and_antiwindup() -> None:
+    assert control.clip3_s(20.0, -20.0, 3.0, 15.0) == (15.0, -15.0, 3.0)
+    phi, theta, hit = control.tilt_limit_s(0.2, -1.0, 0.5)
+    assert (phi, theta, hit) == (0.2, -0.5, True)
+    assert control.tilt_limit_s(0.2, 0.1, 0.5)[2] is False
+    # anti-windup holds the horizontal integrals only; the vertical one always integrates
+    assert control.integrate_s(1.0, 2.0, 3.0, 0.5, 0.5, 0.5, 0.1, True) == (1.0, 2.0, 3.05)
+    np.testing.assert_allclose(control.integrate_s(1.0, 2.0, 3.0, 0.5, 0.5, 0.5, 0.1, False), (1.05, 2.05, 3.05))
+    qvel = np.array([[20.0, -1.0, -30.0, 6.0, -7.0, 1.0]])
+    control.state_limits_s(qvel, 0, 0, 15.0, 5.0)
+    np.testing.assert_array_equal(qvel[0], [15.0, -1.0, -15.0, 5.0, -5.0, 1.0])
+
+
+def test_collective_thrust_readings() -> None:
+    from quadsim.layout import THRUST
+
+    # norm: |u_p|; projection: u_pz / (c(phi) c(theta)), which keeps the vertical component exact
+    assert control.collective_s(THRUST.norm, 12.0, 9.0, 0.9, 0.8) == 12.0
+    np.testing.assert_allclose(control.collective_s(THRUST.projection, 12.0, 9.0, 0.9, 0.8), 9.0 / 0.72, rtol=1e-15)
+    assert control.collective_s(THRUST.projection, 12.0, 9.0, 0.0, 0.8) == 9.0 / 1e-3

@@ -1,0 +1,89 @@
+"""The loop owner: N runs advanced by control periods on a backend.
+
+:func:`advance` is the one loop of quadsim. Single runs (:func:`quadsim.sim.run`), batches
+(:class:`quadsim.driver.Driver`, for the engine's ``mujoco.batch.Batch`` and the analytic backend) and
+the benchmarks all call it. A backend (:class:`quadsim.engine.SingleEngine`,
+:class:`quadsim.engine.BatchEngine`, :class:`quadsim.analytic_batch.AnalyticEngine`) owns the physics
+arrays in the engine's layout and implements ``advance(runs, nmax, stop_on_end)``: up to ``nmax``
+periods, each one decision of :func:`quadsim.kernel.control_step` for every RUNNING row followed by the
+physics of the rows still RUNNING. The kernel alone decides when a run ends (capture, timeout,
+divergence, or its last decision, ``P.KMAX``), so every backend stops runs at the same step.
+
+:func:`finish` applies the one rule that needs the backend after the loop: a run during which MuJoCo
+(or the analytic model, which mirrors its checks) raised a warning and that did not capture is
+``diverged``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from quadsim.layout import S
+from quadsim.schema import Status
+
+
+@dataclass
+class Runs:
+    """The run side of the kernel's arrays (the backend holds the physics side).
+
+    P (N, NP) parameters, S (N, NS) loop state and metrics, dist (N, nch, 6) disturbance samples (the
+    whole stream of a single run, or a batch's rings), logbuf (N, T, NCOL) or None, ptab (N or 1, K, 7)
+    a tabulated platform path (a (1, 1, 7) dummy when unused).
+    """
+
+    P: np.ndarray
+    S: np.ndarray
+    dist: np.ndarray
+    logbuf: np.ndarray | None = None
+    ptab: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.ptab is None:
+            self.ptab = np.zeros((1, 1, 7))
+
+
+class Backend(Protocol):
+    def advance(self, runs: Runs, nmax: int, stop_on_end: bool = False) -> int: ...
+
+    def warned(self, slot: int) -> bool: ...
+
+
+# Periods per call of a single run's compiled loop: about 25 ms of wall time, so that Ctrl-C (which
+# Python sees only between calls) stops a run within well under 0.5 s.
+SINGLE_CHUNK = 2000
+
+
+def advance(backend: Backend, runs: Runs, nmax: int, stop_on_end: bool = False) -> int:
+    """Up to ``nmax`` control periods of every RUNNING run of ``runs`` on ``backend``.
+
+    With ``stop_on_end`` the backend may return after a period in which a run ended (its slot can then
+    be refilled). Returns the number of runs still RUNNING.
+    """
+    if nmax < 1:
+        raise ValueError(f"nmax = {nmax!r}: must be >= 1")
+    return backend.advance(runs, int(nmax), stop_on_end)
+
+
+def run_to_end(backend: Backend, runs: Runs, chunk: int = SINGLE_CHUNK) -> None:
+    """Advance until no run is RUNNING, ``chunk`` periods per call (Python sees signals in between)."""
+    while advance(backend, runs, chunk) > 0:
+        pass
+
+
+def finish(backend: Backend, runs: Runs, slot: int) -> np.ndarray:
+    """The final S row of the run in ``slot``, with the warning rule applied (a copy)."""
+    s = runs.S[slot].copy()
+    if backend.warned(slot) and s[S.STATUS] in (Status.RUNNING, Status.TIMEOUT):
+        s[S.STATUS] = Status.DIVERGED
+    return s
+
+
+def sim_steps(s: np.ndarray, nsub: int) -> int:
+    """Physics steps a run took: every decision that flew was followed by one period of nsub steps."""
+    return int(s[S.NCTRL]) * int(nsub)
+
+
+__all__ = ["SINGLE_CHUNK", "Backend", "Runs", "advance", "finish", "run_to_end", "sim_steps"]

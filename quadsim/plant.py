@@ -1,0 +1,168 @@
+"""The plant, written once: rotor wrench (Eqs. 13-16), rigid-body dynamics, rotor hinges.
+
+Every model of the vehicle reads these functions: the batched analytic backend
+(:mod:`quadsim.analytic_batch`, which integrates them with MuJoCo's RK4), the exact Newton-Euler model
+of :mod:`quadsim.ode` (DP5 and solve_ivp), the mixer's forward map (:func:`quadsim.mixer.allocation_matrix`)
+and the kernel's write of rotor speeds into the engine (:func:`apply_rotors_s`). The MuJoCo model
+(models/, :mod:`quadsim.model`) is the same plant built from the same parameters; the cross-check
+(:mod:`quadsim.crosscheck`) measures how far the two agree. The paper's small-angle Eqs. 7-12
+(:func:`quadsim.ode.paper_eqs_rhs_row`) are a different model, kept as its own function.
+
+Parameters are the vehicle block of the kernels' P row (:data:`quadsim.layout.VEHICLE_NAMES`), read as
+``P[i, V.X]``: the analytic backend passes its (N, NP) array and a row, the ODE models a (1, NV) one.
+
+Dynamics (world z up; models/README.md)::
+
+    m dv_w/dt     = R [0, 0, sum F_j] - K o v_w + f_w - m g e_z
+    J domega_b/dt = tau + R^T t_w - omega_b x (J omega_b + h e_z) - c o omega_b
+    dq/dt         = 1/2 q (x) [0, omega_b]
+
+with F_j the per-rotor thrust b Omega_j^2 (signed in "ideal" mode, clamped to [0, b Omega_max^2] in
+"physical" mode as MuJoCo's ctrlrange does), tau = (L (F2 - F4), L (F1 - F3), (d/b)(-F1 + F2 - F3 + F4))
+(rotor 1 on body -x, 2 on +y, 3 on +x, 4 on -y; yaw gears -+-+ d/b), (f_w, t_w) the applied world
+force and torque (the disturbance), K and c the translational and rotational damping, J = diag(J_x,
+J_y, J_z) and h = J_v sum_j s_j Omega_j the rotors' angular momentum along body z.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from quadsim.layout import ACTUATORS, NV, I, code
+from quadsim.layout import P as V  # the vehicle block: the first NV fields of the P layout
+from quadsim.params import QuadParams
+
+MINVAL = 1e-15  # MuJoCo's mjMINVAL: a quaternion shorter than this has no rotation
+
+
+def vehicle_row(q: QuadParams, spin_sign: tuple[float, float, float, float] | None = None) -> np.ndarray:
+    """The plant's parameter vector (NV,) of a vehicle: the first NV entries of the kernels' P row.
+
+    spin_sign: rotor spin signs s_j for the rotors' angular momentum; ``None`` for ``q.spin_sign``.
+    """
+    s = q.spin_sign if spin_sign is None else tuple(float(v) for v in spin_sign)
+    if len(s) != 4:
+        raise ValueError(f"spin_sign = {s!r}: must have 4 entries")
+    vals = {
+        "M": q.mass_kg, "L": q.arm_m, "B": q.b, "DRAG": q.d, "JX": q.jx, "JY": q.jy, "JZ": q.jz, "JV": q.jv,
+        "KX": q.kx, "KY": q.ky, "KZ": q.kz, "CPHI": q.rot_damping[0], "CTH": q.rot_damping[1],
+        "CPSI": q.rot_damping[2], "G": q.g, "PHYS": code(ACTUATORS, q.actuators, "quad.actuators"),
+        "OMAX2": q.omega_max_radps**2, "SP1": s[0], "SP2": s[1], "SP3": s[2], "SP4": s[3],
+    }
+    row = np.empty(NV)
+    for name in V._fields[:NV]:
+        row[getattr(V, name)] = vals[name]
+    return row
+
+
+@njit(cache=True, inline="always")
+def actuator_thrust_s(c: float, physical: bool, hi: float) -> float:
+    """The thrust (N) an actuator gives for ctrl c: c itself, or c clamped to [0, hi] (ctrlrange)."""
+    if physical:
+        return min(max(c, 0.0), hi)
+    return c
+
+
+@njit(cache=True, inline="always")
+def rotor_thrust_s(b: float, omega: float) -> float:
+    """Per-rotor thrust (N, the actuator's ctrl) of a signed rotor speed: b sign(Omega) Omega^2 (Eq. 6)."""
+    return b * omega * abs(omega)
+
+
+@njit(cache=True, inline="always")
+def wrench_s(c1: float, c2: float, c3: float, c4: float, b: float, d: float, L: float
+             ) -> tuple[float, float, float, float]:
+    """Body wrench (T N, tau_x, tau_y, tau_z N m) of the per-rotor thrusts c_j = b Omega_j^2 (Eqs. 13-16)."""
+    thrust = c1 + c2 + c3 + c4  # eq. (13)
+    tx = L * (c2 - c4)  # eq. (14)
+    ty = L * (c1 - c3)  # eq. (15)
+    tz = d / b * (-c1 + c2 - c3 + c4)  # eq. (16)
+    return thrust, tx, ty, tz
+
+
+@njit(cache=True, inline="always")
+def rotor_momentum_s(P, i, om1: float, om2: float, om3: float, om4: float) -> float:  # noqa: N803
+    """h = J_v sum_j s_j Omega_j (N m s): the rotors' angular momentum along body z."""
+    return P[i, V.JV] * (P[i, V.SP1] * om1 + P[i, V.SP2] * om2 + P[i, V.SP3] * om3 + P[i, V.SP4] * om4)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def accel_s(P, i, im, ijx, ijy, ijz, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz,  # noqa: N803
+            fx, fy, fz, twx, twy, twz, h):
+    """(dv_w m/s^2, domega_b rad/s^2) of the module docstring at one state; im = 1/m, ij* = 1/J*.
+
+    The rotation is that of the normalised quaternion (as MuJoCo's kinematics use), written with 1/|q|^2,
+    so that the stages of an integrator may carry an unnormalised one.
+    """
+    s2 = qw * qw + qx * qx + qy * qy + qz * qz
+    u = 2.0 / s2 if s2 >= MINVAL else 2.0  # a diverging run's quaternion may reach zero norm
+    r00 = 1.0 - u * (qy * qy + qz * qz)
+    r01 = u * (qx * qy - qw * qz)
+    r02 = u * (qx * qz + qw * qy)
+    r10 = u * (qx * qy + qw * qz)
+    r11 = 1.0 - u * (qx * qx + qz * qz)
+    r12 = u * (qy * qz - qw * qx)
+    r20 = u * (qx * qz - qw * qy)
+    r21 = u * (qy * qz + qw * qx)
+    r22 = 1.0 - u * (qx * qx + qy * qy)
+    ax = (thrust * r02 - P[i, V.KX] * vx + fx) * im
+    ay = (thrust * r12 - P[i, V.KY] * vy + fy) * im
+    az = (thrust * r22 - P[i, V.KZ] * vz + fz) * im - P[i, V.G]
+    bx = r00 * twx + r10 * twy + r20 * twz  # R^T t_w: the applied torque in the body frame
+    by = r01 * twx + r11 * twy + r21 * twz
+    bz = r02 * twx + r12 * twy + r22 * twz
+    lx, ly, lz = P[i, V.JX] * wx, P[i, V.JY] * wy, P[i, V.JZ] * wz + h  # angular momentum, rotors included
+    dwx = (tx + bx - (wy * lz - wz * ly) - P[i, V.CPHI] * wx) * ijx
+    dwy = (ty + by - (wz * lx - wx * lz) - P[i, V.CTH] * wy) * ijy
+    dwz = (tz + bz - (wx * ly - wy * lx) - P[i, V.CPSI] * wz) * ijz
+    return ax, ay, az, dwx, dwy, dwz
+
+
+@njit(cache=True, inline="always")
+def quat_dot_s(qw, qx, qy, qz, wx, wy, wz):
+    """dq/dt = 1/2 q (x) [0, omega_b] of a (not necessarily unit) quaternion, body rates omega_b."""
+    return (-0.5 * (qx * wx + qy * wy + qz * wz),
+            0.5 * (qw * wx + qy * wz - qz * wy),
+            0.5 * (qw * wy + qz * wx - qx * wz),
+            0.5 * (qw * wz + qx * wy - qy * wx))
+
+
+@njit(cache=True, inline="always")
+def is_physical(P, i) -> bool:  # noqa: N803
+    """Whether row i's rotors are physical (0 <= Omega <= Omega_max) rather than ideal (signed Omega^2)."""
+    return P[i, V.PHYS] == ACTUATORS.physical
+
+
+@njit(cache=True, inline="always")
+def hinge_rate_s(spin: float, omega: float, r: float) -> float:
+    """Hinge rate (rad/s) that gives rotor j the absolute axial spin s_j Omega_j on a body turning at r.
+
+    The rotor bodies spin freely on their hinges (no axial torque), so this spin then holds over the
+    control period and the engine sees the rotors' gyroscopic coupling exactly.
+    """
+    return spin * omega - r
+
+
+@njit(cache=True, inline="always")
+def apply_rotors_s(P, i, w1, w2, w3, w4, ctrl, qvel, row, idx, r):  # noqa: N803
+    """Write squared rotor speeds w_j (rad^2/s^2, signed) into an engine row: ctrl_j = b w_j (the
+    actuators' thrust) and the rotor hinge rates for a body yaw rate r. Returns the signed speeds
+    (sign(w) sqrt|w|, rad/s). ``row`` indexes ctrl/qvel, ``i`` indexes P, ``idx`` is the I vector."""
+    b = P[i, V.B]
+    ctrl[row, 0], ctrl[row, 1], ctrl[row, 2], ctrl[row, 3] = b * w1, b * w2, b * w3, b * w4
+    o1 = math.sqrt(w1) if w1 >= 0.0 else -math.sqrt(-w1)
+    o2 = math.sqrt(w2) if w2 >= 0.0 else -math.sqrt(-w2)
+    o3 = math.sqrt(w3) if w3 >= 0.0 else -math.sqrt(-w3)
+    o4 = math.sqrt(w4) if w4 >= 0.0 else -math.sqrt(-w4)
+    qvel[row, idx[I.QVR1]] = hinge_rate_s(P[i, V.SP1], o1, r)
+    qvel[row, idx[I.QVR2]] = hinge_rate_s(P[i, V.SP2], o2, r)
+    qvel[row, idx[I.QVR3]] = hinge_rate_s(P[i, V.SP3], o3, r)
+    qvel[row, idx[I.QVR4]] = hinge_rate_s(P[i, V.SP4], o4, r)
+    return o1, o2, o3, o4
+
+
+__all__ = ["MINVAL", "vehicle_row", "accel_s", "actuator_thrust_s", "apply_rotors_s", "hinge_rate_s", "is_physical",
+           "quat_dot_s", "rotor_momentum_s", "rotor_thrust_s", "wrench_s"]

@@ -1,0 +1,108 @@
+"""One schema for what a run produces: its status and its metrics.
+
+:class:`Status` is the run's outcome. Its integer value is what the kernels keep in the state row
+(``S[:, S.STATUS]``; :data:`ST` is the same table as a constant the compiled code compares against) and
+its :attr:`Status.label` is what the JSON, the store and the CSV export say.
+
+:data:`METRICS` lists every metric once, with its unit, its type and where the kernel keeps it; the
+JSON output of ``quadsim run``, the records of batched runs (:func:`quadsim.batch.run_many`), the
+store's columns (:mod:`quadsim.store`) and the export's columns (:data:`EXPORT_METRICS`) are all read
+from it. To add a metric: add a row here and, if the kernel computes it, its S field in
+:mod:`quadsim.layout` and its update in the kernel's metrics stage.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+from enum import IntEnum
+from typing import Any, NamedTuple
+
+
+class Status(IntEnum):
+    """A run's outcome (value: the code in the kernel's state row; label: the text everywhere else)."""
+
+    IDLE = -1  # a batch slot without a run (never a run's result)
+    RUNNING = 0
+    CAPTURED = 1  # miss distance below sim.capture_m (Eq. 5)
+    TIMEOUT = 2  # sim.t_max_s reached
+    DIVERGED = 3  # non-finite state, |C| beyond sim.divergence_m, or a MuJoCo warning
+    ERROR = 99  # the run could not be set up or MuJoCo failed it (the record's ``error`` says why)
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+    @classmethod
+    def from_label(cls, label: str) -> Status:
+        try:
+            return cls[label.upper()]
+        except KeyError:
+            raise ValueError(f"status = {label!r}: must be one of {' | '.join(s.label for s in cls)}") from None
+
+
+# The codes as a namedtuple constant, for compiled code (numba folds a global tuple; it cannot compare
+# a float with an IntEnum member).
+ST = namedtuple("St", [s.name for s in Status])(*[int(s) for s in Status])
+RESULT_STATUSES = tuple(s.label for s in (Status.CAPTURED, Status.TIMEOUT, Status.DIVERGED, Status.ERROR))
+
+
+class Metric(NamedTuple):
+    """One metric of a run."""
+
+    name: str  # the key in JSON and records, the column in the store and the export
+    unit: str
+    kind: type  # float or int
+    state: str | None  # the field of quadsim.layout.S it is read from (None: computed by the loop owner)
+    doc: str
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("t_final_s", "s", float, "TFINAL", "time of the run's end (capture, timeout or divergence)"),
+    Metric("miss_m", "m", float, "MISS", "|C - T| at the end (Eq. 5)"),
+    Metric("min_miss_m", "m", float, "MINMISS", "smallest |C - T| over the run"),
+    Metric("max_speed_mps", "m/s", float, "MAXSPEED", "largest |v_C| over the run (Eq. 1)"),
+    Metric("max_rate_radps", "rad/s", float, "MAXRATE", "largest body-rate magnitude"),
+    Metric("omega_min_radps", "rad/s", float, "OMIN", "smallest signed rotor speed commanded"),
+    Metric("omega_max_radps", "rad/s", float, "OMAX", "largest signed rotor speed commanded"),
+    Metric("energy_j", "J", float, "ENERGY", "rotors' aerodynamic work, integral of sum d |Omega|^3 dt"),
+    Metric("control_steps", "", int, "NCTRL", "control decisions that flew the vehicle"),
+    Metric("sim_steps", "", int, None, "physics steps taken"),
+    Metric("wall_s", "s", float, None, "wall time of the run"),
+)
+METRIC_NAMES = tuple(m.name for m in METRICS)
+INT_METRICS = tuple(m.name for m in METRICS if m.kind is int)
+RECORD_KEYS = ("status", *METRIC_NAMES)  # the keys of every run record, in order (an error adds "error")
+# The export's metric columns: the four headline metrics first, then the others in METRICS order
+# (wall time, which no two runs share, is kept in the store but not exported).
+HEADLINE = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j")
+EXPORT_METRICS = HEADLINE + tuple(n for n in METRIC_NAMES if n not in HEADLINE and n != "wall_s")
+
+
+def record_from_state(s: Any, sim_steps: int, wall_s: float) -> dict[str, Any]:
+    """The record of one run (keys :data:`RECORD_KEYS`) from its final state row (quadsim.layout.S)."""
+    from quadsim.layout import S
+
+    rec: dict[str, Any] = {"status": Status(int(s[S.STATUS])).label}
+    for m in METRICS:
+        if m.state is None:
+            continue
+        v = float(s[getattr(S, m.state)])
+        if m.kind is int:
+            rec[m.name] = int(v)
+        else:
+            rec[m.name] = v if math.isfinite(v) else None
+    rec["sim_steps"] = int(sim_steps)
+    rec["wall_s"] = float(wall_s)
+    return {k: rec[k] for k in RECORD_KEYS}
+
+
+def error_record(message: str, wall_s: float = 0.0) -> dict[str, Any]:
+    """The record of a run that raised: status ``"error"``, every metric None, the error text."""
+    rec: dict[str, Any] = dict.fromkeys(RECORD_KEYS)
+    rec.update(status=Status.ERROR.label, control_steps=0, sim_steps=0, wall_s=float(wall_s), error=message)
+    return rec
+
+
+__all__ = ["EXPORT_METRICS", "HEADLINE", "INT_METRICS", "METRICS", "METRIC_NAMES", "Metric", "RECORD_KEYS",
+           "RESULT_STATUSES", "ST", "Status", "error_record", "record_from_state"]

@@ -1,0 +1,58 @@
+"""Layouts, code tables and the run schema: one source each, and every user of it agrees."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadsim import config, kernel, layout, log, params, schema, sim
+from quadsim.layout import LOG, P, S
+
+
+def test_layouts_are_dense_and_unique() -> None:
+    for lay in (P, S, layout.I, LOG):
+        assert list(lay) == list(range(len(lay)))
+    with pytest.raises(ValueError, match="repeated"):
+        layout.layout("X", ("A", "B", "A"))
+
+
+def test_code_tables_follow_the_allowed_values() -> None:
+    assert layout.LAW._fields == params.LAWS
+    assert layout.LIMITS._fields == params.LIMIT_READINGS
+    assert layout.PATH._fields[:-1] == params.PATHS and layout.PATH.table == len(params.PATHS)
+    assert layout.code(layout.LAW, "lhg", "guidance.law") == 1.0
+    with pytest.raises(ValueError, match="guidance.law = 'x': must be one of bpg | lhg | pn"):
+        layout.code(layout.LAW, "x", "guidance.law")
+
+
+def test_pack_fills_every_field_from_the_config() -> None:
+    cfg = config.build({"guidance.law": "pn", "control.limits": "state", "sim.t_max_s": 2.5,
+                        "guidance.pn_gain": 4.5, "control.feedforward": "difference"})
+    p = kernel.pack(cfg)
+    assert p[P.LAW] == layout.LAW.pn and p[P.LIMITS] == layout.LIMITS.state and p[P.FF] == layout.FF.difference
+    assert p[P.PNG] == 4.5 and p[P.TMAX] == 2.5 and p[P.KMAX] == kernel.log_rows_needed(cfg) == 2501
+    assert p[P.DT] == cfg.sim.control_dt_s and p[P.M] == cfg.quad.mass_kg
+
+
+def test_log_columns_are_the_kernels_log_layout() -> None:
+    assert tuple(log.CSV_COLUMNS) == LOG._fields
+    res = sim.run(config.build({"sim.t_max_s": 0.05}))
+    table = res.traj.table()
+    # columns land where the layout says: time, position, the miss distance recomputed from them
+    np.testing.assert_allclose(table[:, LOG.t], np.arange(len(res.traj)) * 1e-3, atol=1e-15)
+    d = table[:, [LOG.xT, LOG.yT, LOG.zT]] - table[:, [LOG.x, LOG.y, LOG.z]]
+    np.testing.assert_allclose(table[:, LOG.miss], np.linalg.norm(d, axis=1), rtol=1e-14)
+
+
+def test_one_schema_for_records() -> None:
+    res = sim.run(config.build({"sim.t_max_s": 0.05}), log=False)
+    assert tuple(res.metrics) == schema.RECORD_KEYS
+    assert res.status == schema.Status.TIMEOUT.label
+    err = schema.error_record("boom")
+    assert tuple(k for k in err if k != "error") == schema.RECORD_KEYS and err["status"] == "error"
+    assert set(schema.EXPORT_METRICS) <= set(schema.METRIC_NAMES)
+    assert schema.Status.from_label("captured") is schema.Status.CAPTURED
+    with pytest.raises(ValueError, match="must be one of"):
+        schema.Status.from_label("landed-ish")
+    # the kernel's constant table is the enum
+    assert schema.ST.DIVERGED == schema.Status.DIVERGED == 3
