@@ -49,7 +49,7 @@ from numba import njit, prange
 
 from quadsim import kernel, loop, plant
 from quadsim.config import Config
-from quadsim.driver import Driver, OnResult, error_record, numba_threads  # noqa: F401 - re-exported
+from quadsim.driver import Driver, OnResult, error_record, numba_threads, path_table, slots_for  # noqa: F401
 from quadsim.layout import I as IX
 from quadsim.layout import P as V
 from quadsim.layout import S
@@ -189,10 +189,14 @@ def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, WARN):  # noqa: N803
-    """One period of rows lo..hi-1: the kernel's decision, then the physics of the rows still RUNNING."""
-    n = kernel.control_step(P[lo:hi], S_[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
-                            mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, False, logbuf)
+def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB, WARN):  # noqa: N803
+    """One period of rows lo..hi-1: the kernel's decision, then the physics of the rows still RUNNING.
+    logbuf is (N, T, NCOL) when logging, else (1, 1, NCOL); ptab (N or 1, K, 7)."""
+    do_log = logbuf.shape[0] == P.shape[0] and logbuf.shape[1] > 1
+    lb = logbuf[lo:hi] if do_log else logbuf
+    tab = ptab[lo:hi] if ptab.shape[0] > 1 else ptab
+    n = kernel.control_step_table(P[lo:hi], S_[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
+                                  mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, do_log, lb, tab)
     bq = I[IX.BODY]
     for i in range(lo, hi):
         if S_[i, S.STATUS] != ST.RUNNING:
@@ -205,7 +209,7 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, 
 
 
 @njit(cache=True, error_model="numpy")
-def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,  # noqa: N803
+def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H,  # noqa: N803
                         NSUB, WARN):
     """Up to nmax periods of rows lo..hi-1; stops after a period in which one of them ended when
     ``stop_on_end``, or when none is left. Returns the rows still RUNNING."""
@@ -217,14 +221,14 @@ def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos
     for _ in range(nmax):
         if left == 0:
             break
-        left = _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, WARN)
+        left = _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB, WARN)
         if stop_on_end and left < n0:
             break
     return left
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def advance_parallel(nmax, stop_on_end, nblk, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H,  # noqa: N803
+def advance_parallel(nmax, stop_on_end, nblk, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H,  # noqa: N803
                      NSUB, WARN):
     """Up to nmax control periods of every RUNNING row (control_step, then physics) in nblk blocks on
     numba's threads, one launch for all of them: rows are independent, so each block runs its own
@@ -234,16 +238,16 @@ def advance_parallel(nmax, stop_on_end, nblk, P, S_, qpos, qvel, ctrl, mpos, mqu
     counts = np.zeros(nblk, dtype=np.int64)
     for b in prange(nblk):
         counts[b] = _advance_block_many(b * n // nblk, (b + 1) * n // nblk, nmax, stop_on_end, P, S_, qpos, qvel,
-                                        ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB, WARN)
+                                        ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB, WARN)
     return counts.sum()
 
 
 @njit(cache=True, nogil=True)
-def advance_serial(nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, H, NSUB,  # noqa: N803
+def advance_serial(nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB,  # noqa: N803
                    WARN):
     """advance_parallel on one thread."""
     return _advance_block_many(0, P.shape[0], nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist,
-                               I, logbuf, H, NSUB, WARN)
+                               I, logbuf, ptab, H, NSUB, WARN)
 
 
 # ---- backend ------------------------------------------------------------------------------------
@@ -280,7 +284,8 @@ class AnalyticEngine:
 
     def advance(self, runs: loop.Runs, nmax: int, stop_on_end: bool = False) -> int:
         args = (runs.P, runs.S, self.qpos, self.qvel, self.ctrl, self.mocap_pos, self.mocap_quat, self.xfrc,
-                runs.dist, self.I, self._nolog, self.h, self.nsub, self.warn)
+                runs.dist, self.I, self._nolog if runs.logbuf is None else runs.logbuf, runs.ptab, self.h, self.nsub,
+                self.warn)
         if self.nblk == 1:
             return int(advance_serial(nmax, stop_on_end, *args))
         return int(advance_parallel(nmax, stop_on_end, self.nblk, *args))
@@ -289,7 +294,7 @@ class AnalyticEngine:
 class AnalyticDriver(Driver):
     """The slot loop of :class:`quadsim.driver.Driver` on an :class:`AnalyticEngine`, many periods a call."""
 
-    def __init__(self, nslots: int, chunk: int | None = None, nthread: int = 0) -> None:
+    def __init__(self, nslots: int, chunk: int | None = None, nthread: int = 0, **kw) -> None:  # noqa: ANN003
         if nthread > 1:
             import numba
 
@@ -297,7 +302,7 @@ class AnalyticDriver(Driver):
         nblk = 1 if nthread == 1 or nslots < 64 else 4 * max(1, numba_threads())
         if nblk > 1:  # blocks of <= 512 rows: a block's periods then run from cache
             nblk = max(nblk, nslots // 512)
-        super().__init__(AnalyticEngine(nslots, nblk), nslots, chunk)
+        super().__init__(AnalyticEngine(nslots, nblk), nslots, chunk, **kw)
         self.nmax = max(1, self.ring.chunk // 8)
         self._pool = None
         if nblk > 1:  # the kernel runs (GIL released) on a helper thread while this one draws
@@ -346,7 +351,8 @@ class AnalyticDriver(Driver):
 
 
 def run_analytic(cfgs: Sequence[Config], batch: int = 16384, *, nthread: int = 0, chunk: int | None = None,
-                 on_result: OnResult | None = None) -> list[dict[str, Any]]:
+                 on_result: OnResult | None = None, trajectories: bool = False,
+                 platform_fn: Any = None) -> list[dict[str, Any]]:
     """Run configs on the analytic model, all in one batch of up to ``batch`` rows (P rows carry every
     vehicle parameter, so runs with different ``quad.*`` or ``sim.*`` share it); records in input order."""
     out: list[dict[str, Any] | None] = [None] * len(cfgs)
@@ -358,6 +364,7 @@ def run_analytic(cfgs: Sequence[Config], batch: int = 16384, *, nthread: int = 0
 
     if not cfgs:
         return []
-    nslots = max(1, min(int(batch), len(cfgs)))
-    AnalyticDriver(nslots, chunk, nthread).run(iter(enumerate(cfgs)), done)
+    nslots = slots_for(cfgs, batch, trajectories)
+    AnalyticDriver(nslots, chunk, nthread, trajectories=trajectories, ptab=path_table(cfgs, platform_fn)
+                   ).run(iter(enumerate(cfgs)), done)
     return out  # type: ignore[return-value]

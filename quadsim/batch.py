@@ -32,7 +32,16 @@ import numba
 
 from quadsim import config, engine
 from quadsim.config import Config
-from quadsim.driver import CHUNK, DisturbanceRing, Driver, OnResult, exc_text, ring_chunk  # noqa: F401
+from quadsim.driver import (  # noqa: F401 - re-exported
+    CHUNK,
+    DisturbanceRing,
+    Driver,
+    OnResult,
+    exc_text,
+    path_table,
+    ring_chunk,
+    slots_for,
+)
 from quadsim.schema import METRIC_NAMES, error_record
 
 # The analytic backend's parallel kernel shares the cores with whatever else runs (MuJoCo's batch
@@ -56,7 +65,8 @@ def _as_config(c: Config | dict[str, Any]) -> Config:
 
 
 def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, chunk: int | None = None,
-               on_result: OnResult | None = None) -> list[dict[str, Any]]:
+               on_result: OnResult | None = None, trajectories: bool = False,
+               platform_fn: Any = None) -> list[dict[str, Any]]:
     """Run configs on the engine, one Batch of up to ``batch`` slots per :func:`model_key` group.
 
     Returns the metrics dicts in input order (:func:`quadsim.sim.metrics_from_state`, or
@@ -69,6 +79,7 @@ def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, c
         if on_result is not None:
             on_result(i, rec)
 
+    ptab = path_table(cfgs, platform_fn)
     groups: dict[tuple, list[int]] = {}
     for i, cfg in enumerate(cfgs):
         groups.setdefault(model_key(cfg), []).append(i)
@@ -77,7 +88,7 @@ def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, c
         t0 = time.perf_counter()
         try:
             m, idx = engine.model_for(cfg0.quad, cfg0.sim)
-            nslots = max(1, min(int(batch), len(members)))
+            nslots = slots_for([cfgs[i] for i in members], batch, trajectories)
             phys = engine.BatchEngine(m, idx, nslots, key[3], nthread)
         except Exception as e:  # noqa: BLE001 - the whole group shares the failing model
             msg = exc_text(e)
@@ -86,15 +97,22 @@ def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, c
             continue
         # the kernel on one thread: between Batch steps numba's threads only contend with MuJoCo's
         # (measured at N = 1024: 0.45 us per row on one thread, 1.1 us on two)
-        drv = Driver(phys, nslots, chunk)
+        drv = Driver(phys, nslots, chunk, trajectories=trajectories, ptab=ptab)
         drv.run(iter([(i, cfgs[i]) for i in members]), done)
     return out  # type: ignore[return-value]
 
 
 def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", batch: int = 1024, *,
-             nthread: int = 0, chunk: int | None = None, on_result: OnResult | None = None
-             ) -> list[dict[str, Any]]:
+             nthread: int = 0, chunk: int | None = None, on_result: OnResult | None = None,
+             trajectories: bool = False, platform_fn: Any = None) -> list[Any]:
     """Fly many engagements, batched; one metrics dict per config, in order.
+
+    Example
+    -------
+    >>> from quadsim import run_many
+    >>> recs = run_many([{"guidance.law": law, "sim.t_max_s": 0.2} for law in ("bpg", "lhg")])
+    >>> [r["status"] for r in recs]
+    ['timeout', 'timeout']
 
     Parameters
     ----------
@@ -106,11 +124,16 @@ def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", b
     nthread : threads (0: all CPUs).
     chunk : control steps covered by each disturbance top-up (default :func:`ring_chunk`).
     on_result : called as ``on_result(index, record)`` when each run ends.
+    trajectories : also log every run; the result is then a list of :class:`quadsim.sim.RunResult`
+        (status, metrics, traj), traj None for an error. Slots are limited so that the logs of a batch
+        fit in 1 GiB (:data:`quadsim.driver.LOG_BYTES`).
+    platform_fn : a user path ``f(t) -> (pos (T, 3), vel (T, 3))`` for every run instead of
+        ``platform.path`` (tabulated at every control step, as :func:`quadsim.sim.run` does).
 
     Returns
     -------
-    list of dicts with the keys of :func:`quadsim.sim.metrics_from_state` (``wall_s`` is the run's
-    wall time inside the batch); a run that raised has status ``"error"`` and ``error`` its text.
+    list of dicts with the keys of :data:`quadsim.schema.RECORD_KEYS` (``wall_s`` is the run's wall time
+    inside the batch); a run that raised has status ``"error"`` and ``error`` its text.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend = {backend!r}: must be one of {' | '.join(BACKENDS)}")
@@ -137,13 +160,23 @@ def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", b
             on_result(ok[j], rec)
 
     sub = [built[i] for i in ok]
+    kw = {"nthread": nthread, "chunk": chunk, "on_result": done, "trajectories": trajectories,
+          "platform_fn": platform_fn}
     if backend == "engine":
-        run_engine(sub, batch, nthread=nthread, chunk=chunk, on_result=done)
+        run_engine(sub, batch, **kw)
     else:
         from quadsim.analytic_batch import run_analytic
 
-        run_analytic(sub, batch, nthread=nthread, chunk=chunk, on_result=done)
-    return out  # type: ignore[return-value]
+        run_analytic(sub, batch, **kw)
+    if not trajectories:
+        return out
+    from quadsim.sim import RunResult
+
+    results = []
+    for rec in out:
+        traj = rec.pop("traj", None)
+        results.append(RunResult(rec["status"], rec, traj))
+    return results
 
 
 __all__ = ["BACKENDS", "CHUNK", "DisturbanceRing", "Driver", "error_record", "model_key", "ring_chunk",

@@ -27,9 +27,10 @@ from typing import Any
 import numba
 import numpy as np
 
-from quadsim import disturbance, kernel, loop
+from quadsim import disturbance, kernel, loop, scenario
 from quadsim.config import Config
-from quadsim.layout import S
+from quadsim.layout import NCOL, PATH, P, S
+from quadsim.log import from_table
 from quadsim.schema import Status, error_record, record_from_state
 
 CHUNK = 128  # control steps a disturbance top-up covers, at least (see ring_chunk)
@@ -125,13 +126,17 @@ class Driver:
 
     nmax = 1  # periods per advance call
 
-    def __init__(self, phys: Any, nslots: int, chunk: int | None = None) -> None:
+    def __init__(self, phys: Any, nslots: int, chunk: int | None = None, *, trajectories: bool = False,
+                 ptab: np.ndarray | None = None) -> None:
         self.phys = phys
         self.n = nslots
         self.ring = DisturbanceRing(nslots, ring_chunk(nslots, chunk))
         st = kernel.initial_state(nslots)
         st[:, S.STATUS] = Status.IDLE
-        self.runs = loop.Runs(P=np.zeros((nslots, kernel.NP)), S=st, dist=self.ring.buf)
+        self.runs = loop.Runs(P=np.zeros((nslots, kernel.NP)), S=st, dist=self.ring.buf, ptab=ptab)
+        self.table_path = ptab is not None
+        self.trajectories = trajectories
+        self._rows = 0  # log rows per slot, grown to the longest run loaded
         self.nsub = np.ones(nslots, dtype=np.int64)
         self.job: list[tuple[int, float] | None] = [None] * nslots  # (run index, start time)
         self.live = 0
@@ -148,8 +153,19 @@ class Driver:
     # -- loading
     def _prepare(self, slot: int, cfg: Config) -> None:
         self.runs.P[slot] = _packed(cfg)
+        if self.table_path:
+            self.runs.P[slot, P.PL + scenario.PL.PATH] = PATH.table
         self.ring.load(slot, cfg)
         self.nsub[slot] = cfg.sim.n_substeps
+        if self.trajectories:
+            rows = kernel.log_rows_needed(cfg)
+            if rows > self._rows:  # grow every slot's log (running slots keep what they wrote)
+                old = self.runs.logbuf
+                self.runs.logbuf = np.full((self.n, rows, NCOL), np.nan)
+                if old is not None:
+                    self.runs.logbuf[:, : old.shape[1]] = old
+                self._rows = rows
+            self.runs.logbuf[slot] = np.nan
 
     def fill(self, slots: Iterable[int], jobs: Iterator[tuple[int, Config]], on_result: OnResult) -> None:
         """Load the next pending runs into slots (their first decision comes with the next period)."""
@@ -188,6 +204,9 @@ class Driver:
             else:
                 s = loop.finish(self.phys, self.runs, slot)
                 rec = record_from_state(s, loop.sim_steps(s, self.nsub[slot]), wall)
+                if self.trajectories:
+                    n = min(int(s[S.NCTRL]) + 1, self._rows)
+                    rec["traj"] = from_table(self.runs.logbuf[slot, :n].copy())
             on_result(index, rec)
             self.job[slot] = None
             self.runs.S[slot, S.STATUS] = Status.IDLE
@@ -241,8 +260,34 @@ def _packed(cfg: Config) -> np.ndarray:
 
 
 
+LOG_BYTES = 1 << 30  # 1 GiB of trajectory logs for a batch's slots, at most
+
+
+def slots_for(cfgs: Any, batch: int, trajectories: bool) -> int:
+    """Slots of a batch: ``batch``, at most one per run, and with trajectories at most as many full logs
+    (one row per control step, :data:`quadsim.layout.NCOL` floats) as fit in :data:`LOG_BYTES`."""
+    n = max(1, min(int(batch), len(cfgs)))
+    if trajectories and cfgs:
+        rows = max(kernel.log_rows_needed(c) for c in cfgs)
+        n = max(1, min(n, LOG_BYTES // (rows * NCOL * 8)))
+    return n
+
+
+def path_table(cfgs: Any, platform_fn: Any) -> np.ndarray | None:
+    """The tabulated user path ``platform_fn(t) -> (pos (T, 3), vel (T, 3))`` at every control step of the
+    longest run, (1, K, 7), shared by all runs (which must then share ``sim.control_dt_s``); None without."""
+    if platform_fn is None or not cfgs:
+        return None
+    dts = {c.sim.control_dt_s for c in cfgs}
+    if len(dts) > 1:
+        raise ValueError(f"platform_fn with several sim.control_dt_s {sorted(dts)}: one table needs one step")
+    k = max(kernel.log_rows_needed(c) for c in cfgs)
+    return scenario.tabulate(platform_fn, np.arange(k) * dts.pop())[None]
+
+
 def numba_threads() -> int:
     return int(numba.get_num_threads())
 
 
-__all__ = ["CHUNK", "DisturbanceRing", "Driver", "OnResult", "exc_text", "ring_chunk"]
+__all__ = ["CHUNK", "LOG_BYTES", "DisturbanceRing", "Driver", "OnResult", "exc_text", "path_table", "ring_chunk",
+           "slots_for"]

@@ -174,11 +174,13 @@ class BatchEngine:
         from mujoco.batch import SimulationError
 
         St = runs.S
+        do_log = runs.logbuf is not None
+        lb = runs.logbuf if do_log else _NO_LOG
         n0 = int(np.count_nonzero(St[:, S.STATUS] == Status.RUNNING))
         n = n0
         for _ in range(nmax):
-            n = kernel.control_step(runs.P, St, self.qpos, self.qvel, self.ctrl, self.mocap_pos, self.mocap_quat,
-                                    self.xfrc, runs.dist, self.I, False, _NO_LOG)
+            n = kernel.control_step_table(runs.P, St, self.qpos, self.qvel, self.ctrl, self.mocap_pos,
+                                          self.mocap_quat, self.xfrc, runs.dist, self.I, do_log, lb, runs.ptab)
             if n == 0:
                 break
             running = St[:, S.STATUS] == Status.RUNNING

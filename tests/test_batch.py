@@ -191,3 +191,39 @@ def test_analytic_results_do_not_depend_on_the_batching(table2_pair) -> None:
 def test_analytic_backend_rejects_what_it_does_not_model() -> None:
     out = batch.run_many([_cfg(sim__integrator="euler")], "analytic")
     assert out[0]["status"] == "error" and "rk4" in out[0]["error"]
+
+
+def _traj_equal(a, b) -> bool:
+    ta, tb = a.table(), b.table()
+    return ta.shape == tb.shape and np.array_equal(ta, tb, equal_nan=True)
+
+
+def test_batched_trajectories_equal_single_runs_bitwise() -> None:
+    # 2 slots for 5 runs of different lengths: logs are refilled and grown while runs are live
+    cfgs = [MIXED[0], MIXED[6], MIXED[8], MIXED[7], MIXED[1]]
+    many = batch.run_many(cfgs, "engine", batch=2, trajectories=True)
+    for c, r in zip(cfgs, many, strict=True):
+        single = sim.run(c, log=True)
+        assert r.status == single.status and _same(r.metrics, single.metrics) == []
+        assert _traj_equal(r.traj, single.traj)
+    ana = batch.run_many(cfgs, "analytic", batch=2, trajectories=True)
+    for r, e in zip(ana, many, strict=True):
+        # the analytic model is the engine's to round-off (test_analytic_backend_agrees_with_the_engine)
+        assert len(r.traj) == len(e.traj)
+        np.testing.assert_allclose(r.traj.pos, e.traj.pos, rtol=0, atol=1e-4)
+
+
+def test_a_python_path_in_run_many_equals_sim_run() -> None:
+    def weave(t):  # a platform that weaves along x: pos (T, 3), vel (T, 3)
+        pos = np.column_stack([3.0 + 0.5 * t, np.sin(t), np.full_like(t, 1.0)])
+        vel = np.column_stack([np.full_like(t, 0.5), np.cos(t), np.zeros_like(t)])
+        return pos, vel
+
+    cfgs = [_cfg(sim__seed=s) for s in range(3)]
+    many = batch.run_many(cfgs, "engine", batch=2, platform_fn=weave)
+    for c, r in zip(cfgs, many, strict=True):
+        assert _same(r, sim.run(c, log=False, platform_fn=weave).metrics) == []
+    ana = batch.run_many(cfgs, "analytic", platform_fn=weave)
+    assert [r["status"] for r in ana] == [r["status"] for r in many]
+    # the path is really used: a static platform at the same start ends differently
+    assert _same(many[0], batch.run_many(cfgs[:1], "engine")[0]) != []
