@@ -55,6 +55,9 @@ from quadsim.layout import P as V
 from quadsim.layout import S
 from quadsim.schema import ST
 
+PERIODS_PER_CALL = 64  # control periods of every row per kernel call (while runs are pending, a block
+# stops after a period in which one of its runs ended, so that its slot is refilled)
+
 # Engine layout of the arrays (the MuJoCo scene's indices; tests/test_batch.py compares them).
 NQ, NV, NU, NBODY, NMOCAP = 11, 10, 4, 2, 1
 BODY = 1
@@ -189,14 +192,14 @@ def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB, WARN):  # noqa: N803
+def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf, ptab, H, NSUB, WARN):  # noqa: N803
     """One period of rows lo..hi-1: the kernel's decision, then the physics of the rows still RUNNING.
     logbuf is (N, T, NCOL) when logging, else (1, 1, NCOL); ptab (N or 1, K, 7)."""
     do_log = logbuf.shape[0] == P.shape[0] and logbuf.shape[1] > 1
     lb = logbuf[lo:hi] if do_log else logbuf
     tab = ptab[lo:hi] if ptab.shape[0] > 1 else ptab
     n = kernel.control_step_table(P[lo:hi], S_[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
-                                  mquat[lo:hi], xfrc[lo:hi], dist[lo:hi], I, do_log, lb, tab)
+                                  mquat[lo:hi], xfrc[lo:hi], I, do_log, lb, tab)
     bq = I[IX.BODY]
     for i in range(lo, hi):
         if S_[i, S.STATUS] != ST.RUNNING:
@@ -209,7 +212,7 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, 
 
 
 @njit(cache=True, error_model="numpy")
-def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H,  # noqa: N803
+def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf, ptab, H,  # noqa: N803
                         NSUB, WARN):
     """Up to nmax periods of rows lo..hi-1; stops after a period in which one of them ended when
     ``stop_on_end``, or when none is left. Returns the rows still RUNNING."""
@@ -221,14 +224,14 @@ def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos
     for _ in range(nmax):
         if left == 0:
             break
-        left = _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB, WARN)
+        left = _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf, ptab, H, NSUB, WARN)
         if stop_on_end and left < n0:
             break
     return left
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def advance_parallel(nmax, stop_on_end, nblk, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H,  # noqa: N803
+def advance_parallel(nmax, stop_on_end, nblk, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf, ptab, H,  # noqa: N803
                      NSUB, WARN):
     """Up to nmax control periods of every RUNNING row (control_step, then physics) in nblk blocks on
     numba's threads, one launch for all of them: rows are independent, so each block runs its own
@@ -238,15 +241,15 @@ def advance_parallel(nmax, stop_on_end, nblk, P, S_, qpos, qvel, ctrl, mpos, mqu
     counts = np.zeros(nblk, dtype=np.int64)
     for b in prange(nblk):
         counts[b] = _advance_block_many(b * n // nblk, (b + 1) * n // nblk, nmax, stop_on_end, P, S_, qpos, qvel,
-                                        ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB, WARN)
+                                        ctrl, mpos, mquat, xfrc, I, logbuf, ptab, H, NSUB, WARN)
     return counts.sum()
 
 
 @njit(cache=True, nogil=True)
-def advance_serial(nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, logbuf, ptab, H, NSUB,  # noqa: N803
+def advance_serial(nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf, ptab, H, NSUB,  # noqa: N803
                    WARN):
     """advance_parallel on one thread."""
-    return _advance_block_many(0, P.shape[0], nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist,
+    return _advance_block_many(0, P.shape[0], nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc,
                                I, logbuf, ptab, H, NSUB, WARN)
 
 
@@ -284,7 +287,7 @@ class AnalyticEngine:
 
     def advance(self, runs: loop.Runs, nmax: int, stop_on_end: bool = False) -> int:
         args = (runs.P, runs.S, self.qpos, self.qvel, self.ctrl, self.mocap_pos, self.mocap_quat, self.xfrc,
-                runs.dist, self.I, self._nolog if runs.logbuf is None else runs.logbuf, runs.ptab, self.h, self.nsub,
+                self.I, self._nolog if runs.logbuf is None else runs.logbuf, runs.ptab, self.h, self.nsub,
                 self.warn)
         if self.nblk == 1:
             return int(advance_serial(nmax, stop_on_end, *args))
@@ -292,7 +295,11 @@ class AnalyticEngine:
 
 
 class AnalyticDriver(Driver):
-    """The slot loop of :class:`quadsim.driver.Driver` on an :class:`AnalyticEngine`, many periods a call."""
+    """The slot loop of :class:`quadsim.driver.Driver` on an :class:`AnalyticEngine`, many periods a call.
+
+    While runs are pending, a block of rows stops after a period in which one of its runs ended (the slot
+    is refilled before the next call); rows then differ in step count, which nothing requires to be equal.
+    """
 
     def __init__(self, nslots: int, chunk: int | None = None, nthread: int = 0, **kw) -> None:  # noqa: ANN003
         if nthread > 1:
@@ -302,42 +309,9 @@ class AnalyticDriver(Driver):
         nblk = 1 if nthread == 1 or nslots < 64 else 4 * max(1, numba_threads())
         if nblk > 1:  # blocks of <= 512 rows: a block's periods then run from cache
             nblk = max(nblk, nslots // 512)
-        super().__init__(AnalyticEngine(nslots, nblk), nslots, chunk, **kw)
-        self.nmax = max(1, self.ring.chunk // 8)
-        self._pool = None
-        if nblk > 1:  # the kernel runs (GIL released) on a helper thread while this one draws
-            from concurrent.futures import ThreadPoolExecutor
-
-            self._pool = ThreadPoolExecutor(1, thread_name_prefix="quadsim-analytic")
-
-    def period(self) -> int:
-        """Control periods of every running slot, up to :attr:`nmax` in one kernel call.
-
-        While runs are pending, a block of rows stops after a period in which one of its runs ended
-        (the slot is refilled before the next call); rows then differ in step count, which nothing
-        requires to be equal. Rings are topped up so that every running slot covers
-        ``nmax`` more steps before each call: on one thread just before it; with a pool, while the
-        kernel runs (the GIL is released), from the step counts read before the call, for the slots
-        that would otherwise cover fewer than ``2 nmax + 4`` steps. A top-up writes only samples
-        after those the call can read, and the window of chunk + 1 samples from the oldest one read
-        never wraps onto it (``nch`` = chunk + 2; ``nmax`` = chunk // 8).
-        """
-        if self._pool is None:
-            return super().period()
-        k = self.runs.S[:, S.K].astype(np.int64)
-        fut = self._pool.submit(self.advance)
-        try:
-            self._top_up(margin=2 * self.nmax + 4, k=k)
-        finally:
-            n = fut.result()
-        return n
-
-    def run(self, jobs, on_result) -> None:  # noqa: ANN001 - as Driver.run
-        try:
-            super().run(jobs, on_result)
-        finally:
-            if self._pool is not None:
-                self._pool.shutdown()
+        super().__init__(AnalyticEngine(nslots, nblk), nslots, **kw)
+        # periods per kernel call: about 0.1 s of work at N = 16384, so Ctrl-C is seen promptly
+        self.nmax = int(chunk) if chunk is not None else PERIODS_PER_CALL
 
     def _prepare(self, slot: int, cfg: Config) -> None:
         from quadsim.model import hub_inertia

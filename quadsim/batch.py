@@ -32,16 +32,7 @@ import numba
 
 from quadsim import config, engine
 from quadsim.config import Config
-from quadsim.driver import (  # noqa: F401 - re-exported
-    CHUNK,
-    DisturbanceRing,
-    Driver,
-    OnResult,
-    exc_text,
-    path_table,
-    ring_chunk,
-    slots_for,
-)
+from quadsim.driver import Driver, OnResult, exc_text, path_table, slots_for
 from quadsim.schema import METRIC_NAMES, error_record
 
 # The analytic backend's parallel kernel shares the cores with whatever else runs (MuJoCo's batch
@@ -97,7 +88,7 @@ def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, c
             continue
         # the kernel on one thread: between Batch steps numba's threads only contend with MuJoCo's
         # (measured at N = 1024: 0.45 us per row on one thread, 1.1 us on two)
-        drv = Driver(phys, nslots, chunk, trajectories=trajectories, ptab=ptab)
+        drv = Driver(phys, nslots, trajectories=trajectories, ptab=ptab)
         drv.run(iter([(i, cfgs[i]) for i in members]), done)
     return out  # type: ignore[return-value]
 
@@ -122,7 +113,8 @@ def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", b
         (the exact Newton-Euler model, :mod:`quadsim.analytic_batch`).
     batch : slots stepped together (a Batch's nsim; the analytic backend's N).
     nthread : threads (0: all CPUs).
-    chunk : control steps covered by each disturbance top-up (default :func:`ring_chunk`).
+    chunk : control periods per kernel call of the analytic backend (default 64; the engine's Batch
+        steps one period at a time).
     on_result : called as ``on_result(index, record)`` when each run ends.
     trajectories : also log every run; the result is then a list of :class:`quadsim.sim.RunResult`
         (status, metrics, traj), traj None for an error. Slots are limited so that the logs of a batch
@@ -179,5 +171,4 @@ def run_many(cfgs: Sequence[Config | dict[str, Any]], backend: str = "engine", b
     return results
 
 
-__all__ = ["BACKENDS", "CHUNK", "DisturbanceRing", "Driver", "error_record", "model_key", "ring_chunk",
-           "run_engine", "run_many"]
+__all__ = ["BACKENDS", "error_record", "model_key", "run_engine", "run_many"]

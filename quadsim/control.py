@@ -24,6 +24,7 @@ import math
 
 from numba import njit
 
+from quadsim import frames
 from quadsim.layout import THRUST
 
 
@@ -100,16 +101,37 @@ def torque_exact_sc_s(ax: float, ay: float, az: float, sph: float, cph: float, s
                       jx: float, jy: float, jz: float, cphi: float, cth: float, cpsi: float
                       ) -> tuple[float, float, float]:
     """:func:`torque_exact_s` from the sines and cosines of phi and theta."""
-    pd = ax - az * sth - dpsi * dth * cth_
-    qd = (ay * cph - dth * dphi * sph + az * cth_ * sph - dpsi * dth * sth * sph
-          + dpsi * dphi * cth_ * cph)
-    rd = (-ay * sph - dth * dphi * cph + az * cth_ * cph - dpsi * dth * sth * cph
-          - dpsi * dphi * cth_ * sph)
+    pd, qd, rd = frames.body_accel_from_euler_sc_s(ax, ay, az, sph, cph, sth, cth_, dphi, dth, dpsi)
+    return rigid_torque_s(pd, qd, rd, p, q, r, h, jx, jy, jz, cphi, cth, cpsi)
+
+
+@njit(cache=True, inline="always")
+def rigid_torque_s(pd: float, qd: float, rd: float, p: float, q: float, r: float, h: float, jx: float, jy: float,
+                   jz: float, cphi: float, cth: float, cpsi: float) -> tuple[float, float, float]:
+    """Body torque (N m) that gives the body angular acceleration (pd, qd, rd) on the plant
+    (:func:`quadsim.plant.accel_s`): tau = J omega_dot + omega x (J omega + h e_z) + c o omega."""
     hx, hy, hz = jx * p, jy * q, jz * r + h
     tx = jx * pd + (q * hz - r * hy) + cphi * p
     ty = jy * qd + (r * hx - p * hz) + cth * q
     tz = jz * rd + (p * hy - q * hx) + cpsi * r
     return tx, ty, tz
+
+
+@njit(cache=True, inline="always")
+def attitude_error_s(qw: float, qx: float, qy: float, qz: float, dw: float, dx: float, dy: float, dz: float
+                     ) -> tuple[float, float, float]:
+    """Attitude error of q against the desired q_d, body frame (rad): 2 sgn(w) v of q_e = conj(q_d) (x) q.
+
+    For small errors it is the rotation vector from the desired to the actual attitude (to 3rd order);
+    it is smooth everywhere and takes the short way round (the sign), so the attitude loop built on it
+    has no singularity at theta = +-90 deg, unlike Euler-angle errors.
+    """
+    ew = dw * qw + dx * qx + dy * qy + dz * qz
+    ex = dw * qx - dx * qw - dy * qz + dz * qy
+    ey = dw * qy + dx * qz - dy * qw - dz * qx
+    ez = dw * qz - dx * qy + dy * qx - dz * qw
+    s = 2.0 if ew >= 0.0 else -2.0
+    return s * ex, s * ey, s * ez
 
 
 # ---- limits, rate command, anti-windup (Sec. 8 and ours) ------------------------------------------

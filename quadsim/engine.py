@@ -82,11 +82,11 @@ def warnings_raised(d: mujoco.MjData) -> int:
 # The loop is compiled per process (cache=False): it embeds the address of mj_step, which changes
 # from one process to the next; the kernels it calls are cached.
 @njit(cache=False)
-def _single_periods(m_ptr, d_ptr, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf, nsub,  # noqa: N803
-                    nmax, ptab):
+def _single_periods(m_ptr, d_ptr, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, do_log, logbuf, nsub, nmax,  # noqa: N803
+                    ptab):
     n = 1
     for _ in range(nmax):
-        n = kernel.control_step_table(P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, dist, I, do_log, logbuf, ptab)
+        n = kernel.control_step_table(P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, do_log, logbuf, ptab)
         if n == 0:
             break
         for _s in range(nsub):
@@ -116,8 +116,8 @@ class SingleEngine:
         do_log = runs.logbuf is not None
         lb = runs.logbuf if do_log else _NO_LOG
         return int(_single_periods(self.m._address, self.d._address, runs.P, runs.S, self.qpos, self.qvel,
-                                   self.ctrl, self.mocap_pos, self.mocap_quat, self.xfrc, runs.dist, self.I,
-                                   do_log, lb, self.nsub, int(nmax), runs.ptab))
+                                   self.ctrl, self.mocap_pos, self.mocap_quat, self.xfrc, self.I, do_log, lb,
+                                   self.nsub, int(nmax), runs.ptab))
 
     def warned(self, slot: int) -> bool:
         return warnings_raised(self.d) > 0
@@ -180,7 +180,7 @@ class BatchEngine:
         n = n0
         for _ in range(nmax):
             n = kernel.control_step_table(runs.P, St, self.qpos, self.qvel, self.ctrl, self.mocap_pos,
-                                          self.mocap_quat, self.xfrc, runs.dist, self.I, do_log, lb, runs.ptab)
+                                          self.mocap_quat, self.xfrc, self.I, do_log, lb, runs.ptab)
             if n == 0:
                 break
             running = St[:, S.STATUS] == Status.RUNNING

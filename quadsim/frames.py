@@ -57,6 +57,35 @@ def euler_rates_sc_s(sphi: float, cphi: float, cth: float, sth: float, p: float,
 
 
 @njit(cache=True, inline="always")
+def quat_from_euler321_s(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Unit quaternion [w, x, y, z] of 3-2-1 Euler angles (rad)."""
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+@njit(cache=True, inline="always")
+def body_rates_from_euler_sc_s(sph: float, cph: float, sth: float, cth: float, dphi: float, dth: float,
+                               dpsi: float) -> tuple[float, float, float]:
+    """Body rates (p, q, r) of Euler rates (3-2-1): omega = E(eta) eta_dot, defined at every attitude."""
+    return dphi - dpsi * sth, dth * cph + dpsi * cth * sph, -dth * sph + dpsi * cth * cph
+
+
+@njit(cache=True, inline="always")
+def body_accel_from_euler_sc_s(ax: float, ay: float, az: float, sph: float, cph: float, sth: float, cth: float,
+                               dphi: float, dth: float, dpsi: float) -> tuple[float, float, float]:
+    """Body angular acceleration of Euler accelerations a and rates: omega_dot = E eta_ddot + E_dot eta_dot."""
+    pd = ax - az * sth - dpsi * dth * cth
+    qd = (ay * cph - dth * dphi * sph + az * cth * sph - dpsi * dth * sth * sph
+          + dpsi * dphi * cth * cph)
+    rd = (-ay * sph - dth * dphi * cph + az * cth * cph - dpsi * dth * sth * cph
+          - dpsi * dphi * cth * sph)
+    return pd, qd, rd
+
+
+@njit(cache=True, inline="always")
 def euler_rates_s(phi: float, theta: float, p: float, q: float, r: float) -> tuple[float, float, float]:
     """Euler angle rates (phi_dot, theta_dot, psi_dot) from body rates (p, q, r), rad/s (3-2-1)."""
     return euler_rates_sc_s(math.sin(phi), math.cos(phi), math.cos(theta), math.sin(theta), p, q, r)

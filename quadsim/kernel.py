@@ -30,12 +30,15 @@ import numpy as np
 from numba import njit
 
 from quadsim import control as ctl
-from quadsim import frames, guidance, mixer, plant, scenario
+from quadsim import disturbance, frames, guidance, mixer, plant, scenario
 from quadsim.config import Config
+from quadsim.disturbance import hold_steps
 from quadsim.layout import (
     AERO,
     ATT,
+    DIST,
     FF,
+    INVYAW,
     LAW,
     LHG_SPEED,
     LIMITS,
@@ -63,9 +66,8 @@ NI = len(I)
 
 def pack(cfg: Config) -> np.ndarray:
     """One run's parameter row (NP,) for the kernels (layout :data:`quadsim.layout.P`)."""
-    from quadsim.disturbance import hold_steps
-
-    q, c, gd, sp = cfg.quad, cfg.control, cfg.guidance, cfg.sim
+    q, c, gd, sp, dp = cfg.quad, cfg.control, cfg.guidance, cfg.sim, cfg.disturbance
+    seed_hi, seed_lo = disturbance.seed_halves(sp.seed)
     vpi = LoopGains.pi_from_bandwidth(c.omega_p, c.zeta_p)
     vpd = LoopGains.pd_from_bandwidth(c.omega_s, c.zeta_s)
     vals = {
@@ -76,6 +78,7 @@ def pack(cfg: Config) -> np.ndarray:
         "ATT": code(ATT, c.attitude_model, "control.attitude_model"),
         "LIMITS": code(LIMITS, c.limits, "control.limits"), "VLIM": c.vel_limit_mps,
         "RLIM": c.rate_limit_radps, "TILT": math.radians(c.tilt_max_deg),
+        "INVYAW": code(INVYAW, c.inverse_yaw, "control.inverse_yaw"),
         "LAW": code(LAW, gd.law, "guidance.law"), "PNG": gd.pn_gain, "LOS": code(LOS, gd.los, "guidance.los"),
         "AERO": code(AERO, gd.aero_angles, "guidance.aero_angles"),
         "SPMODE": code(SPEED, gd.speed_mode, "guidance.speed_mode"), "SPEED": gd.speed_mps,
@@ -83,7 +86,10 @@ def pack(cfg: Config) -> np.ndarray:
         "STARTUP": code(STARTUP, gd.startup, "guidance.startup"), "VPE": gd.v_pe_mps, "TE": gd.t_e_s,
         "DT": sp.control_dt_s, "TMAX": sp.t_max_s, "KMAX": float(log_rows_needed(cfg)),
         "CAPTURE": sp.capture_m, "DIVERGE": sp.divergence_m,
-        "HOLD": float(hold_steps(cfg.disturbance, sp.control_dt_s)),
+        "HOLD": float(hold_steps(dp, sp.control_dt_s)),
+        "SEEDHI": seed_hi, "SEEDLO": seed_lo, "DISTON": float(dp.enabled),
+        "DIST": code(DIST, dp.distribution, "disturbance.distribution"), "FMAX": dp.force_max_n,
+        "QMAX": dp.torque_max_nm,
         "LHGSPD": code(LHG_SPEED, gd.lhg_speed, "guidance.lhg_speed"),
     }
     p = np.zeros(NP)
@@ -199,7 +205,7 @@ def _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,  # 
 
 
 @njit(cache=True, inline="always")
-def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, cphi, cth, first, dt):  # noqa: ANN001
+def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt):  # noqa: ANN001
     """Eqs. 39-42 and 17-22: (phi_d, theta_d, psi_d, thrust N, tilt limit acted)."""
     ffx = ffy = ffz = 0.0
     if p[P.FF] != FF.none and not first:
@@ -209,16 +215,17 @@ def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, cphi, cth, first, dt):  # no
     m = p[P.M]
     upx, upy, upz = ctl.velocity_pi_s(vx, vy, vz, vcx, vcy, vcz, s[S.INTX], s[S.INTY], s[S.INTZ], ffx, ffy, ffz,
                                       p[P.KPP], p[P.KPI], p[P.KX] / m, p[P.KY] / m, p[P.KZ] / m, p[P.G] * p[P.GFF])
-    phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, 0.0, 10.0)
+    psi_inv = psi if p[P.INVYAW] == INVYAW.actual else 0.0  # the yaw of Eqs. 20-21's inversion; psi_d = 0
+    phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, psi_inv, 10.0)
     phi_d, theta_d, saturated = ctl.tilt_limit_s(phi_d, theta_d, p[P.TILT])
     u_f = ctl.collective_s(p[P.THRUST], unorm, upz, cphi, cth)
     return phi_d, theta_d, 0.0, m * u_f, saturated
 
 
 @njit(cache=True, inline="always")
-def _attitude_loop(p, s, om, phi, theta, psi, sphi, cphi, sth, cth, wp, wq, wr,  # noqa: ANN001
-                   phi_d, theta_d, psi_d, first, dt):
-    """Eqs. 43-46: (tau_x, tau_y, tau_z N m, rate limit acted, dphi_d, dth_d, dpsi_d)."""
+def _attitude_ff(p, s, phi_d, theta_d, psi_d, first, dt):  # noqa: ANN001
+    """The desired attitude's rates and accelerations (Euler, rad/s and rad/s^2) of Eq. 46's feed-forward:
+    first and second differences of the commands (``control.feedforward = "difference"``), else zeros."""
     dphi_d = dth_d = dpsi_d = 0.0
     aphi = ath = apsi = 0.0
     if p[P.FF] == FF.difference and not first:
@@ -229,29 +236,66 @@ def _attitude_loop(p, s, om, phi, theta, psi, sphi, cphi, sth, cth, wp, wq, wr, 
             aphi = (dphi_d - s[S.DPHI]) / dt
             ath = (dth_d - s[S.DTH]) / dt
             apsi = (dpsi_d - s[S.DPSI]) / dt
+    return dphi_d, dth_d, dpsi_d, aphi, ath, apsi
+
+
+@njit(cache=True, inline="always")
+def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, first, dt):  # noqa: ANN001
+    """Eqs. 43-46: (tau_x, tau_y, tau_z N m, rate limit acted, dphi_d, dth_d, dpsi_d).
+
+    ``exact`` (our default): the error is the quaternion error of :func:`quadsim.control.attitude_error_s`
+    in body axes and the PD of Eq. 46 acts on body rates, so nothing is singular; ``euler``: Euler-angle
+    errors and rates through the exact 3-2-1 kinematics (singular at theta = +-90 deg); ``paper``: Euler
+    rates taken as body rates, Eq. 45's b_s. The rate limit acts on the commanded rates of each.
+    """
+    qw, qx, qy, qz = quat
+    phi, theta, psi = euler
+    sphi, cphi, sth, cth = sc
+    wp, wq, wr = rates
+    dphi_d, dth_d, dpsi_d, aphi, ath, apsi = _attitude_ff(p, s, phi_d, theta_d, psi_d, first, dt)
+    kp, kd = p[P.KSP], p[P.KSD]
+    jx, jy, jz, jv = p[P.JX], p[P.JY], p[P.JZ], p[P.JV]
+    lim = p[P.RLIM]
+    limit_on = p[P.LIMITS] == LIMITS.command
+    h = jv * (p[P.SP1] * om[0] + p[P.SP2] * om[1] + p[P.SP3] * om[2] + p[P.SP4] * om[3])
+    if p[P.ATT] == ATT.exact:
+        dw, dx, dy, dz = frames.quat_from_euler321_s(phi_d, theta_d, psi_d)
+        ex, ey, ez = ctl.attitude_error_s(qw, qx, qy, qz, dw, dx, dy, dz)
+        fx = fy = fz = 0.0
+        gx = gy = gz = 0.0
+        if p[P.FF] == FF.difference:  # the desired attitude's body rates and accelerations
+            sd, cd, st, ct = math.sin(phi_d), math.cos(phi_d), math.sin(theta_d), math.cos(theta_d)
+            fx, fy, fz = frames.body_rates_from_euler_sc_s(sd, cd, st, ct, dphi_d, dth_d, dpsi_d)
+            gx, gy, gz = frames.body_accel_from_euler_sc_s(aphi, ath, apsi, sd, cd, st, ct, dphi_d, dth_d, dpsi_d)
+        rp = ctl.rate_command_s(kp, kd, -ex, fx)
+        rq = ctl.rate_command_s(kp, kd, -ey, fy)
+        rr = ctl.rate_command_s(kp, kd, -ez, fz)
+        limited = False
+        if limit_on:
+            limited = abs(rp) > lim or abs(rq) > lim
+            rp, rq, rr = ctl.clip3_s(rp, rq, rr, lim)
+        tx, ty, tz = ctl.rigid_torque_s(gx + kd * (rp - wp), gy + kd * (rq - wq), gz + kd * (rr - wr), wp, wq, wr, h,
+                                        jx, jy, jz, p[P.CPHI], p[P.CTH], p[P.CPSI])
+        return tx, ty, tz, limited, dphi_d, dth_d, dpsi_d
     if p[P.ATT] == ATT.paper:
         ephi_r, eth_r, epsi_r = wp, wq, wr  # the paper: Euler rates taken as body rates
     else:
         ephi_r, eth_r, epsi_r = frames.euler_rates_sc_s(sphi, cphi, cth, sth, wp, wq, wr)
-    kp, kd = p[P.KSP], p[P.KSD]
     rphi = ctl.rate_command_s(kp, kd, phi_d - phi, dphi_d)
     rth = ctl.rate_command_s(kp, kd, theta_d - theta, dth_d)
     rpsi = ctl.rate_command_s(kp, kd, ctl.wrap_s(psi_d - psi), dpsi_d)
     limited = False
-    if p[P.LIMITS] == LIMITS.command:
-        lim = p[P.RLIM]
+    if limit_on:
         limited = abs(rphi) > lim or abs(rth) > lim
         rphi, rth, rpsi = ctl.clip3_s(rphi, rth, rpsi, lim)
     ax = aphi + kd * (rphi - ephi_r)
     ay = ath + kd * (rth - eth_r)
     az = apsi + kd * (rpsi - epsi_r)
-    jx, jy, jz, jv = p[P.JX], p[P.JY], p[P.JZ], p[P.JV]
     if p[P.ATT] == ATT.paper:
         omega_e = om[0] - om[1] + om[2] - om[3]
         tx, ty, tz = ctl.torque_paper_s(ax, ay, az, ephi_r, eth_r, epsi_r, omega_e, jx, jy, jz, jv,
                                         p[P.CPHI], p[P.CTH], p[P.CPSI])
     else:
-        h = jv * (p[P.SP1] * om[0] + p[P.SP2] * om[1] + p[P.SP3] * om[2] + p[P.SP4] * om[3])
         tx, ty, tz = ctl.torque_exact_sc_s(ax, ay, az, sphi, cphi, sth, cth, ephi_r, eth_r, epsi_r,
                                            wp, wq, wr, h, jx, jy, jz, p[P.CPHI], p[P.CTH], p[P.CPSI])
     return tx, ty, tz, limited, dphi_d, dth_d, dpsi_d
@@ -276,16 +320,19 @@ def _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, idx, wr, dt):  # noq
 
 
 @njit(cache=True, inline="always")
-def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, dist, idx):  # noqa: ANN001
-    """The platform's mocap pose and the disturbance (force world, torque body -> world) for the period."""
+def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, idx):  # noqa: ANN001
+    """The platform's mocap pose and the disturbance (force world, torque body -> world) for the period:
+    sample k // hold of the run's counter-based stream (:func:`quadsim.disturbance.sample_s`)."""
     mo = idx[I.MOCAP]
     mocap_pos[i, mo, 0], mocap_pos[i, mo, 1], mocap_pos[i, mo, 2] = xt, yt, zt
     mocap_quat[i, mo, 0], mocap_quat[i, mo, 1] = math.cos(0.5 * yawt), 0.0
     mocap_quat[i, mo, 2], mocap_quat[i, mo, 3] = 0.0, math.sin(0.5 * yawt)
-    sidx = (k // int(p[P.HOLD])) % dist.shape[1]
+    fx = fy = fz = twx = twy = twz = 0.0
+    if p[P.DISTON] == 1.0:
+        seed = disturbance.seed_from_halves_s(p[P.SEEDHI], p[P.SEEDLO])
+        fx, fy, fz, tbx, tby, tbz = disturbance.sample_s(seed, k // int(p[P.HOLD]), p[P.DIST], p[P.FMAX], p[P.QMAX])
+        twx, twy, twz = frames.rotate_s(qw, qx, qy, qz, tbx, tby, tbz)
     bq = idx[I.BODY]
-    fx, fy, fz = dist[i, sidx, 0], dist[i, sidx, 1], dist[i, sidx, 2]
-    twx, twy, twz = frames.rotate_s(qw, qx, qy, qz, dist[i, sidx, 3], dist[i, sidx, 4], dist[i, sidx, 5])
     xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2] = fx, fy, fz
     xfrc[i, bq, 3], xfrc[i, bq, 4], xfrc[i, bq, 5] = twx, twy, twz
 
@@ -315,23 +362,21 @@ _NO_TABLE = np.zeros((1, 1, 7))
 
 
 @njit(cache=True)
-def control_step(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I_, do_log, logbuf):  # noqa: N803
+def control_step(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_, do_log, logbuf):  # noqa: N803
     """Advance every RUNNING run by one control decision at its time t = K dt.
 
     Reads the engine state of each run, records metrics (and a log row when ``do_log``), ends runs
     that are captured, timed out or diverged, and otherwise writes ctrl, rotor hinge speeds, the
     platform's mocap pose and the disturbance for the next control period. Returns the number of
     runs still RUNNING. Arrays: P (N, NP), S (N, NS), qpos (N, nq), qvel (N, nv), ctrl (N, nu),
-    mocap_pos (N, nmocap, 3), mocap_quat (N, nmocap, 4), xfrc (N, nbody, 6), dist (N, nch, 6) the
-    disturbance ring read at ``(K // hold) % nch``, I (NI,) model indices, logbuf (N, T, NCOL).
+    mocap_pos (N, nmocap, 3), mocap_quat (N, nmocap, 4), xfrc (N, nbody, 6), I (NI,) model indices,
+    logbuf (N, T, NCOL).
     """
-    return control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I_, do_log, logbuf,
-                              _NO_TABLE)
+    return control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_, do_log, logbuf, _NO_TABLE)
 
 
 @njit(cache=True)
-def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, dist, I_, do_log, logbuf,  # noqa: N803
-                       ptab):
+def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_, do_log, logbuf, ptab):  # noqa: N803
     """:func:`control_step` with a tabulated platform path for runs whose path code is ``table``.
 
     ptab (N or 1, K, 7): (x, y, z, vx, vy, vz, yaw) of point T at control step k (quadsim.scenario.tabulate).
@@ -373,16 +418,17 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, di
             first = s[S.NCTRL] == 0.0
             vcx, vcy, vcz, ix, iy, iz = _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,
                                                   xt, yt, zt, vtx, vty, vtz, dt)
-            phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, cphi, cth,
+            phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth,
                                                                    first, dt)
             tx, ty, tz, rate_limited, dphi_d, dth_d, dpsi_d = _attitude_loop(
-                p, s, om, phi, theta, psi, sphi, cphi, sth, cth, wp, wq, wr, phi_d, theta_d, psi_d, first, dt)
+                p, s, om, (qw, qx, qy, qz), (phi, theta, psi), (sphi, cphi, sth, cth), (wp, wq, wr), phi_d, theta_d,
+                psi_d, first, dt)
             # Eq. 40's integral, advanced after u_p was formed, with the anti-windup rule
             s[S.INTX], s[S.INTY], s[S.INTZ] = ctl.integrate_s(
                 s[S.INTX], s[S.INTY], s[S.INTZ], vcx - vx, vcy - vy, vcz - vz, dt,
                 (tilted or rate_limited) and p[P.AW] == 1.0)
             _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, I_, wr, dt)
-            _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, dist, I_)
+            _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, I_)
             s[S.VCPX], s[S.VCPY], s[S.VCPZ] = vcx, vcy, vcz
             s[S.APHI], s[S.ATH], s[S.APSI] = phi_d, theta_d, psi_d
             s[S.DPHI], s[S.DTH], s[S.DPSI] = dphi_d, dth_d, dpsi_d

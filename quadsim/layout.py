@@ -52,6 +52,8 @@ FF = layout("Feedforward", params.FEEDFORWARD_READINGS)
 ATT = layout("AttitudeModel", params.ATTITUDE_MODELS)
 LIMITS = layout("Limits", params.LIMIT_READINGS)
 ACTUATORS = layout("Actuators", params.ACTUATOR_MODES)
+INVYAW = layout("InverseYaw", params.INVERSE_YAW)
+DIST = layout("Distribution", params.DISTRIBUTIONS)
 PATH = layout("Path", (*params.PATHS, "table"))  # "table": a tabulated path (the Python API)
 
 # ---- P: one run's parameters ---------------------------------------------------------------------
@@ -68,9 +70,10 @@ VEHICLE_NAMES = (
 NV = len(VEHICLE_NAMES)
 P_NAMES = VEHICLE_NAMES + (
     "KPP", "KPI", "KSP", "KSD",  # loop gains, Eqs. 41-42 and 47-48
-    "AW", "GFF", "THRUST", "FF", "ATT", "LIMITS", "VLIM", "RLIM", "TILT",  # controller readings
+    "AW", "GFF", "THRUST", "FF", "ATT", "LIMITS", "VLIM", "RLIM", "TILT", "INVYAW",  # controller readings
     "LAW", "PNG", "LOS", "AERO", "SPMODE", "SPEED", "ACCEL", "NOROOT", "STARTUP", "VPE", "TE",  # guidance
-    "DT", "TMAX", "KMAX", "CAPTURE", "DIVERGE", "HOLD", "LHGSPD",  # simulation
+    "DT", "TMAX", "KMAX", "CAPTURE", "DIVERGE", "LHGSPD",  # simulation
+    "SEEDHI", "SEEDLO", "DISTON", "DIST", "FMAX", "QMAX", "HOLD",  # the disturbance: seed halves, law, amplitudes
     "PL",  # first entry of the platform vector (quadsim.scenario.PL, PL_SIZE entries)
 )
 P = layout("P", P_NAMES)
@@ -104,6 +107,6 @@ LOG_COLUMNS = (
 LOG = layout("Log", LOG_COLUMNS)
 NCOL = len(LOG_COLUMNS)
 
-__all__ = ["ACTUATORS", "AERO", "ATT", "FF", "I", "LAW", "LHG_SPEED", "LIMITS", "LOG", "LOG_COLUMNS", "LOS",
-           "NCOL", "NO_ROOT", "NV", "P", "PATH", "S", "SPEED", "STARTUP", "THRUST", "VEHICLE_NAMES", "code",
-           "layout"]
+__all__ = ["ACTUATORS", "AERO", "ATT", "DIST", "FF", "I", "INVYAW", "LAW", "LHG_SPEED", "LIMITS", "LOG",
+           "LOG_COLUMNS", "LOS", "NCOL", "NO_ROOT", "NV", "P", "PATH", "S", "SPEED", "STARTUP", "THRUST",
+           "VEHICLE_NAMES", "code", "layout"]

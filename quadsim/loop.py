@@ -29,14 +29,13 @@ from quadsim.schema import Status
 class Runs:
     """The run side of the kernel's arrays (the backend holds the physics side).
 
-    P (N, NP) parameters, S (N, NS) loop state and metrics, dist (N, nch, 6) disturbance samples (the
-    whole stream of a single run, or a batch's rings), logbuf (N, T, NCOL) or None, ptab (N or 1, K, 7)
-    a tabulated platform path (a (1, 1, 7) dummy when unused).
+    P (N, NP) parameters (seeds included: the kernel draws the disturbances), S (N, NS) loop state and
+    metrics, logbuf (N, T, NCOL) or None, ptab (N or 1, K, 7) a tabulated platform path (a (1, 1, 7)
+    dummy when unused).
     """
 
     P: np.ndarray
     S: np.ndarray
-    dist: np.ndarray
     logbuf: np.ndarray | None = None
     ptab: np.ndarray | None = None
 

@@ -221,7 +221,8 @@ NO_ROOT_READINGS = ("pursuit", "clamp")
 THRUST_READINGS = ("norm", "projection")
 FEEDFORWARD_READINGS = ("none", "velocity", "difference")
 LIMIT_READINGS = ("command", "state", "off")
-ATTITUDE_MODELS = ("exact", "paper")
+ATTITUDE_MODELS = ("exact", "paper", "euler")
+INVERSE_YAW = ("desired", "actual")
 DISTRIBUTIONS = ("uniform", "normal", "bang")
 STARTUPS = ("velocity_ramp", "none")
 LHG_SPEEDS = ("current", "design")
@@ -298,11 +299,13 @@ class ControlParams:
     antiwindup: bool = True  # hold the horizontal integral while the attitude loop saturates (ours)
     thrust: str = "projection"  # u_F = u_z / (c(theta) c(phi)) (projection) | |u_p| (norm)
     feedforward: str = "velocity"  # none | velocity (x_pd_dot of Eq. 40) | difference (and x_sd_ddot, Eq. 46)
-    attitude_model: str = "exact"  # Eqs. 45-46 with Euler rates as body rates (paper) | exact kinematics
+    attitude_model: str = "exact"  # exact: quaternion error, no singularity | paper: Eqs. 45-46 with Euler
+    # rates as body rates | euler: Euler-angle errors through the exact 3-2-1 kinematics (singular at 90 deg)
+    inverse_yaw: str = "desired"  # psi in Eqs. 20-21's inversion: desired (psi_d = 0) | actual (the measured psi)
     limits: str = "command"  # the 15 m/s and 5 rad/s limits act on: command | state | off
     vel_limit_mps: float = PAPER_VEL_LIMIT  # m/s per component (Sec. 8)
     rate_limit_radps: float = PAPER_RATE_LIMIT  # rad/s per component (Sec. 8)
-    tilt_max_deg: float = 80.0  # deg, limit on the commanded roll and pitch (ours; 90 = none)
+    tilt_max_deg: float = 80.0  # deg, limit on the commanded roll and pitch (ours; 180 = none)
 
     def __post_init__(self) -> None:
         _positive("control", omega_p=self.omega_p, zeta_p=self.zeta_p, omega_s=self.omega_s,
@@ -315,8 +318,9 @@ class ControlParams:
         _choice("control", "feedforward", self.feedforward, FEEDFORWARD_READINGS)
         _choice("control", "attitude_model", self.attitude_model, ATTITUDE_MODELS)
         _choice("control", "limits", self.limits, LIMIT_READINGS)
-        if self.tilt_max_deg > 90:
-            raise ValueError(f"control.tilt_max_deg = {self.tilt_max_deg!r}: must be in (0, 90]")
+        _choice("control", "inverse_yaw", self.inverse_yaw, INVERSE_YAW)
+        if self.tilt_max_deg > 180:
+            raise ValueError(f"control.tilt_max_deg = {self.tilt_max_deg!r}: must be in (0, 180] (180: no limit)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

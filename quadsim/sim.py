@@ -1,7 +1,8 @@
 """One engagement from a Config to its end (captured, timeout or diverged).
 
-``run(cfg)`` builds (or reuses) the model, puts point C at rest at the origin, draws the run's
-disturbances from ``numpy.random.Generator(PCG64(sim.seed))``, and hands the loop owner
+``run(cfg)`` builds (or reuses) the model, puts point C at rest at the origin, keys the run's
+disturbances from the counter-based generator keyed by ``sim.seed`` (:mod:`quadsim.disturbance`),
+and hands the loop owner
 (:mod:`quadsim.loop`) a :class:`quadsim.engine.SingleEngine`: on each control period
 :func:`quadsim.kernel.control_step` reads the state, sets the platform's mocap pose, runs guidance,
 control and allocation and writes ctrl; MuJoCo then steps ``n_substeps`` times. Batched runs
@@ -17,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from quadsim import disturbance, engine, kernel, loop, scenario, schema
+from quadsim import engine, kernel, loop, scenario, schema
 from quadsim.config import Config
 from quadsim.layout import NCOL, PATH, S
 from quadsim.layout import P as P_
@@ -39,12 +40,6 @@ class RunResult:
 def metrics_from_state(s: np.ndarray, sim_steps: int, wall_s: float) -> dict[str, Any]:
     """The JSON metrics of one run from its final S row (:func:`quadsim.schema.record_from_state`)."""
     return schema.record_from_state(s, sim_steps, wall_s)
-
-
-def disturbance_table(cfg: Config) -> np.ndarray:
-    """The run's whole disturbance stream, (1, samples, 6)."""
-    n = disturbance.samples_for(cfg.sim.t_max_s, cfg.sim.control_dt_s, cfg.disturbance)
-    return disturbance.draw(disturbance.generator(cfg.sim.seed), cfg.disturbance, n)[None]
 
 
 def run(cfg: Config, log: bool = True,
@@ -71,8 +66,8 @@ def run(cfg: Config, log: bool = True,
     if platform_fn is not None:
         ptab = scenario.tabulate(platform_fn, np.arange(kmax) * cfg.sim.control_dt_s)[None]
         P[0, P_.PL + scenario.PL.PATH] = PATH.table
-    runs = loop.Runs(P=P, S=kernel.initial_state(1), dist=disturbance_table(cfg),
-                     logbuf=np.full((1, kmax, NCOL), np.nan) if log else None, ptab=ptab)
+    runs = loop.Runs(P=P, S=kernel.initial_state(1), logbuf=np.full((1, kmax, NCOL), np.nan) if log else None,
+                     ptab=ptab)
     loop.run_to_end(backend, runs)
     s = loop.finish(backend, runs, 0)
     metrics = metrics_from_state(s, loop.sim_steps(s, cfg.sim.n_substeps), time.perf_counter() - t0)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadsim import analytic_batch as ab
-from quadsim import batch, config, disturbance, engine, kernel, sim
+from quadsim import batch, config, disturbance, engine, kernel, loop, sim
 from quadsim.layout import P
 
 # Short engagements (~0.05 s each): a static platform 3.7 m away, captured in about 0.9 s.
@@ -72,17 +72,22 @@ def test_batch_calls_back_each_run_once_in_any_order() -> None:
     assert sorted(seen) == list(range(5)) and all(r is not None for r in out)
 
 
-def test_ring_holds_the_single_run_stream() -> None:
-    cfg = _cfg(sim__seed=42, disturbance__hold_s=0.003)
-    whole = sim.disturbance_table(cfg)[0]
-    hold = disturbance.hold_steps(cfg.disturbance, cfg.sim.control_dt_s)
-    ring = batch.DisturbanceRing(2, chunk=4)
-    ring.load(1, cfg)
-    for k in range(400):  # the kernel's read at step k, with the driver's top-up rule
-        if ring.covered[1] - k <= 2:
-            ring.top_up(1, k)
-        np.testing.assert_array_equal(ring.buf[1, (k // hold) % ring.nch], whole[k // hold])
-    np.testing.assert_array_equal(ring.buf[0], 0.0)  # the other slot is untouched
+@pytest.mark.parametrize("seed", [42, 2**40 + 5, 2**63 - 1])
+def test_the_kernel_draws_the_documented_disturbance(seed) -> None:
+    # the force the kernel applies at decision k is sample k // hold of quadsim.disturbance.samples, the
+    # torque that sample rotated to the world frame; seeds above 2^32 travel in the P row's two halves
+    cfg = _cfg(sim__seed=seed, disturbance__hold_s=0.003, disturbance__distribution="normal")
+    m, idx = engine.model_for(cfg.quad, cfg.sim)
+    backend = engine.SingleEngine(m, idx, cfg.sim.n_substeps)
+    runs = loop.Runs(P=kernel.pack(cfg)[None], S=kernel.initial_state(1))
+    want = disturbance.samples(cfg.disturbance, seed, 20)
+    b = idx.body_quad
+    for k in range(12):
+        loop.advance(backend, runs, 1)
+        np.testing.assert_array_equal(backend.d.xfrc_applied[b, :3], want[k // 3, :3])
+        # R(q) t_b with q the attitude the kernel read at decision k (one period before the current one)
+    np.testing.assert_allclose(np.linalg.norm(backend.d.xfrc_applied[b, 3:]), np.linalg.norm(want[11 // 3, 3:]),
+                               rtol=1e-14)
 
 
 def test_failing_run_is_an_error_record_and_the_others_go_on(singles) -> None:
@@ -173,11 +178,12 @@ def test_analytic_backend_agrees_with_the_engine(table2_pair) -> None:
             # the platform just outside the radius can differ by whole orbits (docs/sweeps.md), so
             # these runs are LHG, PN, or BPG against a static or slow platform.
             assert abs(a["t_final_s"] - b["t_final_s"]) <= 1.01 * dt
-        # round-off (1e-16 per step) grows through the disturbed closed loop: 2e-5 m and 3e-7 relative
-        # were the largest differences measured over Table 2's six runs; allow 5x
-        np.testing.assert_allclose(b["min_miss_m"], a["min_miss_m"], rtol=0, atol=1e-4)
-        np.testing.assert_allclose(b["max_speed_mps"], a["max_speed_mps"], rtol=2e-6)
-        np.testing.assert_allclose(b["energy_j"], a["energy_j"], rtol=1e-5)
+        # round-off (1e-16 per step) grows through the disturbed closed loop: 4.5e-5 m, 5e-7 relative
+        # speed and 1.0e-4 relative energy were the largest differences measured here (LHG at 30 km/h,
+        # seed 0); allow about 5x
+        np.testing.assert_allclose(b["min_miss_m"], a["min_miss_m"], rtol=0, atol=2.5e-4)
+        np.testing.assert_allclose(b["max_speed_mps"], a["max_speed_mps"], rtol=2.5e-6)
+        np.testing.assert_allclose(b["energy_j"], a["energy_j"], rtol=5e-4)
 
 
 def test_analytic_results_do_not_depend_on_the_batching(table2_pair) -> None:

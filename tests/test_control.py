@@ -135,3 +135,49 @@ def test_collective_thrust_readings() -> None:
     assert control.collective_s(THRUST.norm, 12.0, 9.0, 0.9, 0.8) == 12.0
     np.testing.assert_allclose(control.collective_s(THRUST.projection, 12.0, 9.0, 0.9, 0.8), 9.0 / 0.72, rtol=1e-15)
     assert control.collective_s(THRUST.projection, 12.0, 9.0, 0.0, 0.8) == 9.0 / 1e-3
+
+
+def _attitude_torque(model: str, quat, rates) -> np.ndarray:
+    """The kernel's attitude stage (quadsim.kernel._attitude_loop) towards level, psi_d = 0."""
+    from quadsim import config, kernel
+    from quadsim.layout import P
+
+    p = kernel.pack(config.build({"control.attitude_model": model, "control.limits": "off"}))
+    s = kernel.initial_state(1)[0]
+    q = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
+    phi, theta, psi, sph, cph, sth, cth = frames.euler321_sc_from_quat_s(*q)
+    out = kernel._attitude_loop(p, s, np.zeros(4), tuple(q), (phi, theta, psi), (sph, cph, sth, cth), tuple(rates),
+                                0.0, 0.0, 0.0, False, p[P.DT])
+    return np.array(out[:3])
+
+
+def test_exact_attitude_loop_has_no_singularity_at_90_degrees() -> None:
+    # pitched up by exactly 90 deg, at rest: the quaternion error is (0, sqrt 2, 0) (2 sin 45 deg about
+    # y), the commanded rate -(K_sp / K_sd) sqrt 2, and with omega = 0 the torque is J_y K_sp (-sqrt 2)
+    from quadsim.params import ControlParams, QuadParams
+
+    q90 = (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0)
+    kp = LoopGains.pd_from_bandwidth(ControlParams().omega_s, ControlParams().zeta_s).kp
+    tau = _attitude_torque("exact", q90, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(tau, [0.0, -QuadParams().jy * kp * math.sqrt(2.0), 0.0], rtol=1e-12, atol=1e-12)
+    # continuity near the singularity: at theta = 89.95 deg a 0.1 deg rotation about world x moves the
+    # 3-2-1 angles by 63 deg (phi and psi are nearly the same axis there). The exact loop's torque moves
+    # by the 0.1 deg it is: J K_sp 1.7e-3 rad ~ 4.6 N m at most; the Euler-angle reading's by a
+    # yaw error of 63 deg, J_z K_sp 1.1 ~ 2900 N m.
+    q1 = frames.quat_from_euler321([0.0, math.radians(89.95), 0.0])
+    d = math.radians(0.1)
+    qd = np.array([math.cos(d / 2), math.sin(d / 2), 0.0, 0.0])
+    w1, x1, y1, z1 = q1
+    q2 = np.array([qd[0] * w1 - qd[1] * x1, qd[0] * x1 + qd[1] * w1, qd[0] * y1 - qd[1] * z1,
+                   qd[0] * z1 + qd[1] * y1])  # qd (x) q1: the small rotation in the world frame
+    assert abs(frames.euler321_from_quat(q2)[2]) > 1.0  # psi jumped by more than 57 deg
+    jump = {m: np.abs(_attitude_torque(m, q2, (0.0, 0.0, 0.0)) - _attitude_torque(m, q1, (0.0, 0.0, 0.0))).max()
+            for m in ("exact", "euler")}
+    assert jump["exact"] < 0.3 * kp * d * 1.5 and jump["euler"] > 1000.0
+
+
+def test_exact_and_euler_attitude_loops_agree_near_level() -> None:
+    # small errors at rest: the quaternion error is the Euler-angle error to second order
+    q = frames.quat_from_euler321([0.01, -0.02, 0.015])
+    a, b = _attitude_torque("exact", q, (0.0, 0.0, 0.0)), _attitude_torque("euler", q, (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(a, b, rtol=0.05)

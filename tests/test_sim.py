@@ -44,15 +44,24 @@ def test_same_seed_same_bits_other_seed_other_bits() -> None:
     assert not np.array_equal(a.traj.pos, c.traj.pos)
 
 
-def test_disturbance_stream_is_chunk_invariant() -> None:
-    dp = config.build({}).disturbance
+def test_disturbance_samples_are_a_pure_function_of_seed_and_index() -> None:
     for dist in ("uniform", "normal", "bang"):
         dpx = config.build({"disturbance.distribution": dist}).disturbance
-        whole = disturbance.draw(disturbance.generator(3), dpx, 1000)
-        g = disturbance.generator(3)
-        parts = np.vstack([disturbance.draw(g, dpx, 300), disturbance.draw(g, dpx, 700)])
+        whole = disturbance.samples(dpx, 3, 1000)
+        parts = np.vstack([disturbance.samples(dpx, 3, 300), disturbance.samples(dpx, 3, 700, first=300)])
         np.testing.assert_array_equal(whole, parts)
-        assert np.abs(whole[:, :3]).max() <= dp.force_max_n and np.abs(whole[:, 3:]).max() <= dp.torque_max_nm
+        assert np.abs(whole[:, :3]).max() <= dpx.force_max_n and np.abs(whole[:, 3:]).max() <= dpx.torque_max_nm
+        assert not np.array_equal(whole, disturbance.samples(dpx, 4, 1000))
+    # the documented laws, within sampling error of 6000 numbers per law
+    u = disturbance.samples(config.build({}).disturbance, 5, 1000)[:, :3].ravel() / 100.0
+    assert abs(u.mean()) < 4 * np.sqrt(1 / 3 / u.size) and abs(u.var() - 1 / 3) < 0.03
+    b = disturbance.samples(config.build({"disturbance.distribution": "bang"}).disturbance, 5, 1000)
+    assert set(np.unique(b[:, 3:])) == {-50.0, 50.0}
+    n = disturbance.samples(config.build({"disturbance.distribution": "normal"}).disturbance, 5, 2000)[:, 0]
+    # sigma = max / 3 before the clip at 3 sigma: E[clip(Z, -3, 3)^2] = 0.9950 (the tails land on +-3);
+    # the std of 2000 samples is known to ~1.6 %
+    np.testing.assert_allclose(n.std(), 100 / 3 * np.sqrt(0.9950), rtol=0.05)
+    assert np.abs(disturbance.samples(dpx, 3, 0)).size == 0
 
 
 def _straightness(pos: np.ndarray) -> float:
