@@ -57,7 +57,8 @@ from numba.extending import intrinsic
 # Streams in use (a stream is the second key word: changing it gives an unrelated sequence).
 STREAM_FORCE = 0  # disturbance force, world x, y, z: uniform4_s(seed, STREAM_FORCE, sample)[0:3]
 STREAM_TORQUE = 1  # disturbance torque, body x, y, z: uniform4_s(seed, STREAM_TORQUE, sample)[0:3]
-STREAM_GUST = 2  # Dryden gust driving noise: normal4_s(seed, STREAM_GUST, 2 k) and (..., 2 k + 1)
+STREAM_GUST = 2  # Dryden gust driving noise of step k: normal4_s(seed, 2, 2 k) and normal2_s(seed, 2, 2 k + 1)
+STREAM_GUST_INIT = 3  # Dryden filter states at t = 0 (stationary): normal4_s(seed, 3, 0), normal2_s(seed, 3, 1)
 
 if config.DISABLE_JIT:  # pure Python: exact Python ints, wrap-around by explicit masks
     _U = int
@@ -187,6 +188,13 @@ def normal4_s(seed, stream, block) -> tuple[float, float, float, float]:
     z0, z1 = _box_muller_s(u0, u1)
     z2, z3 = _box_muller_s(u2, u3)
     return z0, z1, z2, z3
+
+
+@njit(cache=True, inline="always")
+def normal2_s(seed, stream, block) -> tuple[float, float]:
+    """The first two normals of :func:`normal4_s` (seed, stream, block), for half the transcendental cost."""
+    x0, x1, _, _ = block_s(seed, stream, block)
+    return _box_muller_s(_to_unit_s(x0), _to_unit_s(x1))
 
 
 @njit(cache=True, inline="always")

@@ -104,6 +104,8 @@ def test_same_inputs_same_bits_in_any_order() -> None:
     np.testing.assert_array_equal(one[::-1], a)
     blocks = np.array([qrng.normal4_s(31, 4, k) for k in range(1024)]).ravel()
     np.testing.assert_array_equal(blocks, a)
+    pairs = np.array([qrng.normal2_s(31, 4, k) for k in range(1024)])
+    np.testing.assert_array_equal(pairs, a.reshape(-1, 4)[:, :2])
 
 
 _PROBE = [(0, 0, 0), (1, 0, 3), (2**63 - 1, 2, 12345), (987654321, 1, 2**40 + 7)]
