@@ -21,8 +21,9 @@ Modes
 ``priority``: roll and pitch first, then collective thrust, then yaw -- the order of PX4's sequential
 desaturation (``ControlAllocationSequentialDesaturation::mixAirmodeDisabled`` / ``mixYaw``) and of
 Faessler, Falanga and Scaramuzza, "Thrust mixing, saturation, and body-rate control for accurate
-aggressive quadrotor flight", IEEE RA-L 2017. The exact rule implemented (each step is the optimum of
-its component given the steps before it, so it is a lexicographic optimum over the feasible box):
+aggressive quadrotor flight", IEEE RA-L 2(2), 2017, doi:10.1109/LRA.2016.2640362. The exact rule
+implemented (each step is the optimum of its component given the steps before it, so it is a
+lexicographic optimum over the feasible box, with the yaw kept between 0 and its request):
 
 1. Roll/pitch. With span R = w_hi - w_lo, they fit (for a suitable thrust and zero yaw) iff
    D = max(|p13|, |p24|) <= R. If not, both are scaled by the same factor k = R / D, which keeps the
@@ -43,17 +44,20 @@ Differences from PX4 (documented so nobody assumes bit-compatibility): PX4 desat
 separately (one axis after the other, which can turn the torque direction), only ever reduces thrust
 in the first step, computes the thrust with zero yaw, and lets yaw push rotors 15 % over the maximum
 before reducing thrust to make room (``MINIMUM_YAW_MARGIN``), i.e. it trades a little thrust for yaw;
-here thrust strictly outranks yaw, and the requested yaw may help the thrust (step 2).
-Faessler et al. keep roll/pitch and thrust and clip yaw likewise, but phrase it on single-rotor thrusts.
+here thrust strictly outranks yaw, and the requested yaw may help the thrust (step 2). Faessler et
+al.'s paper itself could not be read through the tools available while writing this; the order
+(roll/pitch, thrust, yaw) is the one issue 11 attributes to it, and the rule above is ours.
 
 Unmet share
 -----------
 For each component c of (T, tau_x, tau_y, tau_z): ``|c_req - c_achieved| / max(|c_req|, 1e-9 A_c)``,
 with the authority A_c = (4 w_hi, R, R, 2 R) in the units above (so a zero request met up to rounding
-reads ~0, not 0/0). It is exactly 0 for components the allocation did not change, 1 when a
-component was requested and none of it delivered, and can exceed 1 only in ``clip`` mode (clipping
-can produce the wrong sign). ``saturated`` is 1 when the plain inverse leaves [w_lo, w_hi] (the
-request cannot be met as asked), the per-step flag behind ``sat_fraction``.
+reads ~0, not 0/0). It is 0 for components the allocation did not change (up to the rounding
+of T / b etc.), 1 when a component was requested and none of it delivered, and above 1 only when the
+delivered value has the wrong sign: in ``clip`` mode for any component, in ``priority`` mode only for a
+thrust request below the least feasible thrust (e.g. negative). ``saturated`` is 1 when the plain
+inverse leaves [w_lo, w_hi] (the request cannot be met as asked), the per-step flag behind
+``sat_fraction``.
 """
 
 from __future__ import annotations
