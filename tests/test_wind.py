@@ -7,6 +7,7 @@ from decimal import Decimal, getcontext
 
 import numpy as np
 import pytest
+from scipy import signal
 from scipy.linalg import expm
 
 from quadsim import wind
@@ -173,6 +174,27 @@ def test_correlation_time_matches_L_over_V(runs, dt) -> None:
     lag = int(round(T_CORR / dt))
     t_est = -lag * dt / math.log(np.dot(x[:-lag], x[lag:]) / np.dot(x, x))
     assert t_est == pytest.approx(T_CORR, rel=0.1)
+
+
+def test_spectrum_is_the_dryden_psd(runs) -> None:
+    """Welch PSD of the 1 ms run against the one-sided Dryden PSDs in time, band by band (0.2-50 Hz).
+
+    S_u(f) = 4 sigma^2 T / (1 + (2 pi f T)^2), S_v(f) = 2 sigma^2 T (1 + 3 (2 pi f T)^2) / (1 + (2 pi f T)^2)^2.
+    Up to 50 Hz (f T = 5, the PSD already 1000x down) aliasing from above the 500 Hz Nyquist frequency
+    adds < 0.3 %. Band tolerance: 5 sigma with sigma = 1 / sqrt(segments x bins), counting only the
+    N / nperseg non-overlapping segments (conservative).
+    """
+    g, dt, nper = runs[1e-3], 1e-3, 2**14
+    f, psd = signal.welch(g, fs=1 / dt, nperseg=nper, axis=0)
+    w = 2 * np.pi * f * T_CORR
+    theory = np.column_stack([4 * SIG[0] ** 2 * T_CORR / (1 + w**2),
+                              2 * SIG[1] ** 2 * T_CORR * (1 + 3 * w**2) / (1 + w**2) ** 2,
+                              2 * SIG[2] ** 2 * T_CORR * (1 + 3 * w**2) / (1 + w**2) ** 2])
+    segs = g.shape[0] // nper
+    for lo, hi in [(0.2, 0.5), (0.5, 1), (1, 2), (2, 5), (5, 10), (10, 20), (20, 50)]:
+        m = (f >= lo) & (f < hi)
+        ratio = psd[m].mean(axis=0) / theory[m].mean(axis=0)
+        assert np.all(np.abs(ratio - 1) < 5 / math.sqrt(segs * m.sum())), (lo, hi, ratio)
 
 
 def test_variance_holds_when_the_airspeed_changes_every_step() -> None:
