@@ -27,6 +27,7 @@ from quadsim.params import (
     QuadParams,
     SimParams,
 )
+from quadsim.wind import WindParams
 
 SECTIONS: dict[str, type] = {
     "quad": QuadParams,
@@ -35,6 +36,7 @@ SECTIONS: dict[str, type] = {
     "guidance": GuidanceParams,
     "control": ControlParams,
     "disturbance": DisturbanceParams,
+    "wind": WindParams,
 }
 
 
@@ -52,6 +54,7 @@ class Config:
     guidance: GuidanceParams = dataclasses.field(default_factory=GuidanceParams)
     control: ControlParams = dataclasses.field(default_factory=ControlParams)
     disturbance: DisturbanceParams = dataclasses.field(default_factory=DisturbanceParams)
+    wind: WindParams = dataclasses.field(default_factory=WindParams)
 
 
 def _field_types(cls: type) -> dict[str, Any]:

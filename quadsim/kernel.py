@@ -29,12 +29,13 @@ import math
 import numpy as np
 from numba import njit
 
+from quadsim import allocation, disturbance, frames, guidance, mixer, motor, plant, scenario, wind
 from quadsim import control as ctl
-from quadsim import disturbance, frames, guidance, mixer, plant, scenario
 from quadsim.config import Config
 from quadsim.disturbance import hold_steps
 from quadsim.layout import (
     AERO,
+    ALLOC,
     ATT,
     DIST,
     FF,
@@ -90,6 +91,10 @@ def pack(cfg: Config) -> np.ndarray:
         "SEEDHI": seed_hi, "SEEDLO": seed_lo, "DISTON": float(dp.enabled),
         "DIST": code(DIST, dp.distribution, "disturbance.distribution"), "FMAX": dp.force_max_n,
         "QMAX": dp.torque_max_nm,
+        "ALLOC": code(ALLOC, c.allocation, "control.allocation"),
+        "AUP": motor.decay_s(sp.control_dt_s, q.motor_tau_up_s),
+        "ADN": motor.decay_s(sp.control_dt_s, q.motor_tau_down_s),
+        **dict(zip(("WON", "WMX", "WMY", "WMZ", "WSIGW", "WVMIN", "WHMIN"), wind.pack(cfg.wind), strict=True)),
         "LHGSPD": code(LHG_SPEED, gd.lhg_speed, "guidance.lhg_speed"),
     }
     p = np.zeros(NP)
@@ -303,14 +308,30 @@ def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, firs
 
 @njit(cache=True, inline="always")
 def _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, idx, wr, dt):  # noqa: ANN001, N803
-    """Eqs. 13-16 inverted, the actuator mode's limits, the engine's inputs; energy metric."""
+    """Eqs. 13-16 inverted and the engine's inputs; energy and saturation metrics.
+
+    Ideal rotors: the signed inverse (the paper's reading). Physical rotors: the allocation of
+    ``control.allocation`` within [Omega_min^2, Omega_max^2] (:func:`quadsim.allocation.allocate_s`), then
+    each rotor's speed follows its command through the motor lag (:func:`quadsim.plant.motor_step_s`)
+    from its speed at the last period (``om``).
+    """
     p = P_[i]
-    w1, w2, w3, w4 = mixer.invert_s(thrust, tx, ty, tz, p[P.B], p[P.DRAG], p[P.L])
-    phys = plant.is_physical(P_, i)
-    w1 = mixer.limit_sq_s(w1, phys, p[P.OMAX2])
-    w2 = mixer.limit_sq_s(w2, phys, p[P.OMAX2])
-    w3 = mixer.limit_sq_s(w3, phys, p[P.OMAX2])
-    w4 = mixer.limit_sq_s(w4, phys, p[P.OMAX2])
+    if plant.is_physical(P_, i):
+        w1, w2, w3, w4, ut, ux, uy, uz, sat = allocation.allocate_s(thrust, tx, ty, tz, p[P.B], p[P.DRAG], p[P.L],
+                                                                    p[P.OMIN2], p[P.OMAX2], int(p[P.ALLOC]))
+        s[S.NSAT] += sat
+        s[S.UNT] = max(s[S.UNT], ut)
+        s[S.UNX] = max(s[S.UNX], ux)
+        s[S.UNY] = max(s[S.UNY], uy)
+        s[S.UNZ] = max(s[S.UNZ], uz)
+        a_up, a_dn, lo, hi = p[P.AUP], p[P.ADN], p[P.OMIN], p[P.OMAX]
+        o1 = plant.motor_step_s(om[0], math.sqrt(w1), a_up, a_dn, lo, hi)
+        o2 = plant.motor_step_s(om[1], math.sqrt(w2), a_up, a_dn, lo, hi)
+        o3 = plant.motor_step_s(om[2], math.sqrt(w3), a_up, a_dn, lo, hi)
+        o4 = plant.motor_step_s(om[3], math.sqrt(w4), a_up, a_dn, lo, hi)
+        w1, w2, w3, w4 = o1 * o1, o2 * o2, o3 * o3, o4 * o4
+    else:
+        w1, w2, w3, w4 = mixer.invert_s(thrust, tx, ty, tz, p[P.B], p[P.DRAG], p[P.L])
     om[0], om[1], om[2], om[3] = plant.apply_rotors_s(P_, i, w1, w2, w3, w4, ctrl, qvel, i, idx, wr)
     for j in range(4):
         s[S.OM1 + j] = om[j]
@@ -320,9 +341,32 @@ def _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, idx, wr, dt):  # noq
 
 
 @njit(cache=True, inline="always")
-def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, idx):  # noqa: ANN001
-    """The platform's mocap pose and the disturbance (force world, torque body -> world) for the period:
-    sample k // hold of the run's counter-based stream (:func:`quadsim.disturbance.sample_s`)."""
+def _wind(p, s, k, z, vx, vy, vz, dt):  # noqa: ANN001
+    """The wind at the vehicle (world, m/s): the mean wind plus Dryden turbulence (quadsim.wind), its
+    filter advanced one control period with the run's counter-based normals; kept in s[WX..WZ]."""
+    mx, my, mz = p[P.WMX], p[P.WMY], p[P.WMZ]
+    if p[P.WON] != 1.0:
+        s[S.WX], s[S.WY], s[S.WZ] = mx, my, mz
+        return mx, my, mz
+    seed = disturbance.seed_from_halves_s(p[P.SEEDHI], p[P.SEEDLO])
+    if k == 0:  # the filters start in their stationary distribution
+        s[S.GU], s[S.GV1], s[S.GV2], s[S.GW1], s[S.GW2] = wind.dryden_init_s(seed)
+    v_air, cx, cy = wind.advection_s(vx, vy, vz, mx, my, mz, p[P.WVMIN])
+    l_u, l_v, l_w, s_u, s_v, s_w = wind.scales_s(z, p[P.WSIGW], p[P.WHMIN])
+    n1, n2, n3, n4, n5 = wind.gust_normals_s(seed, k)
+    s[S.GU], s[S.GV1], s[S.GV2], s[S.GW1], s[S.GW2], gu, gv, gw = wind.dryden_step_s(
+        s[S.GU], s[S.GV1], s[S.GV2], s[S.GW1], s[S.GW2], l_u, l_v, l_w, s_u, s_v, s_w, v_air, dt, n1, n2, n3, n4, n5)
+    gx, gy, gz = wind.gust_to_world_s(gu, gv, gw, cx, cy)
+    s[S.WX], s[S.WY], s[S.WZ] = mx + gx, my + gy, mz + gz
+    return mx + gx, my + gy, mz + gz
+
+
+@njit(cache=True, inline="always")
+def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, wind_w, mocap_pos, mocap_quat, xfrc, idx):  # noqa: ANN001
+    """The platform's mocap pose and the applied wrench for the period: the disturbance (force world, torque
+    body -> world; sample k // hold of the run's counter-based stream, :func:`quadsim.disturbance.sample_s`)
+    and the wind's share of the drag, K o w: the engine's damping (and the analytic plant's) applies
+    -K o v, so the vehicle feels -K o (v - w), the drag of its air-relative velocity."""
     mo = idx[I.MOCAP]
     mocap_pos[i, mo, 0], mocap_pos[i, mo, 1], mocap_pos[i, mo, 2] = xt, yt, zt
     mocap_quat[i, mo, 0], mocap_quat[i, mo, 1] = math.cos(0.5 * yawt), 0.0
@@ -332,13 +376,17 @@ def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_qua
         seed = disturbance.seed_from_halves_s(p[P.SEEDHI], p[P.SEEDLO])
         fx, fy, fz, tbx, tby, tbz = disturbance.sample_s(seed, k // int(p[P.HOLD]), p[P.DIST], p[P.FMAX], p[P.QMAX])
         twx, twy, twz = frames.rotate_s(qw, qx, qy, qz, tbx, tby, tbz)
+    wx, wy, wz = wind_w
+    if wx != 0.0 or wy != 0.0 or wz != 0.0:
+        fx, fy, fz = fx + p[P.KX] * wx, fy + p[P.KY] * wy, fz + p[P.KZ] * wz
     bq = idx[I.BODY]
     xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2] = fx, fy, fz
     xfrc[i, bq, 3], xfrc[i, bq, 4], xfrc[i, bq, 5] = twx, twy, twz
 
 
 @njit(cache=True, inline="always")
-def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd, icpt, miss, qpos, i, idx):  # noqa: ANN001
+def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd, icpt, miss, qpos, i, idx,  # noqa: ANN001
+             wind_w):
     """One row of the trajectory (quadsim.layout.LOG); vectors come as tuples."""
     row[LOG.t] = t
     row[LOG.x], row[LOG.y], row[LOG.z] = pos
@@ -356,6 +404,7 @@ def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd,
     row[LOG.miss] = miss
     for j in range(4):
         row[LOG.rot1 + j] = qpos[i, idx[I.QPR1 + j]]
+    row[LOG.wind_x], row[LOG.wind_y], row[LOG.wind_z] = wind_w
 
 
 _NO_TABLE = np.zeros((1, 1, 7))
@@ -428,7 +477,8 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
                 s[S.INTX], s[S.INTY], s[S.INTZ], vcx - vx, vcy - vy, vcz - vz, dt,
                 (tilted or rate_limited) and p[P.AW] == 1.0)
             _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, I_, wr, dt)
-            _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, mocap_pos, mocap_quat, xfrc, I_)
+            wind_w = _wind(p, s, k, z, vx, vy, vz, dt)
+            _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, wind_w, mocap_pos, mocap_quat, xfrc, I_)
             s[S.VCPX], s[S.VCPY], s[S.VCPZ] = vcx, vcy, vcz
             s[S.APHI], s[S.ATH], s[S.APSI] = phi_d, theta_d, psi_d
             s[S.DPHI], s[S.DTH], s[S.DPSI] = dphi_d, dth_d, dpsi_d
@@ -444,7 +494,8 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
 
         if do_log and k < logbuf.shape[1]:
             _log_row(logbuf[i, k], t, (x, y, z), (vx, vy, vz), (phi, theta, psi), (xt, yt, zt), om, (qw, qx, qy, qz),
-                     (wp, wq, wr), (vtx, vty, vtz), yawt, (vcx, vcy, vcz), (ix, iy, iz), miss, qpos, i, I_)
+                     (wp, wq, wr), (vtx, vty, vtz), yawt, (vcx, vcy, vcz), (ix, iy, iz), miss, qpos, i, I_,
+                     (s[S.WX], s[S.WY], s[S.WZ]))
     return n_run
 
 

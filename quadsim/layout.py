@@ -54,6 +54,7 @@ LIMITS = layout("Limits", params.LIMIT_READINGS)
 ACTUATORS = layout("Actuators", params.ACTUATOR_MODES)
 INVYAW = layout("InverseYaw", params.INVERSE_YAW)
 DIST = layout("Distribution", params.DISTRIBUTIONS)
+ALLOC = layout("Allocation", params.ALLOCATIONS)
 PATH = layout("Path", (*params.PATHS, "table"))  # "table": a tabulated path (the Python API)
 
 # ---- P: one run's parameters ---------------------------------------------------------------------
@@ -66,6 +67,7 @@ VEHICLE_NAMES = (
     "G",  # m/s^2
     "PHYS", "OMAX2",  # actuator mode code (ACTUATORS), Omega_max^2
     "SP1", "SP2", "SP3", "SP4",  # rotor spin signs
+    "OMIN2", "OMIN", "OMAX",  # Omega_min^2, Omega_min, Omega_max (physical rotors)
 )
 NV = len(VEHICLE_NAMES)
 P_NAMES = VEHICLE_NAMES + (
@@ -74,6 +76,8 @@ P_NAMES = VEHICLE_NAMES + (
     "LAW", "PNG", "LOS", "AERO", "SPMODE", "SPEED", "ACCEL", "NOROOT", "STARTUP", "VPE", "TE",  # guidance
     "DT", "TMAX", "KMAX", "CAPTURE", "DIVERGE", "LHGSPD",  # simulation
     "SEEDHI", "SEEDLO", "DISTON", "DIST", "FMAX", "QMAX", "HOLD",  # the disturbance: seed halves, law, amplitudes
+    "ALLOC", "AUP", "ADN",  # allocation mode; motor lag factors exp(-dt / tau_up), exp(-dt / tau_down)
+    "WON", "WMX", "WMY", "WMZ", "WSIGW", "WVMIN", "WHMIN",  # wind (quadsim.wind.pack)
     "PL",  # first entry of the platform vector (quadsim.scenario.PL, PL_SIZE entries)
 )
 P = layout("P", P_NAMES)
@@ -87,9 +91,12 @@ S_NAMES = (
     "DPHI", "DTH", "DPSI",  # previous attitude-rate command
     "PNX", "PNY", "PNZ",  # PN's commanded direction
     "VC",  # v_C of Eqs. 37-38
-    "OM1", "OM2", "OM3", "OM4",  # signed rotor speeds, rad/s
+    "OM1", "OM2", "OM3", "OM4",  # signed rotor speeds, rad/s (the motors' actual speeds when they lag)
+    "GU", "GV1", "GV2", "GW1", "GW2",  # Dryden filter states (quadsim.wind)
+    "WX", "WY", "WZ",  # the wind at the vehicle, m/s world
     # metrics (quadsim.schema.METRICS)
     "TFINAL", "MISS", "MINMISS", "MAXSPEED", "MAXRATE", "OMIN", "OMAX", "ENERGY",
+    "NSAT", "UNT", "UNX", "UNY", "UNZ",  # steps with a rotor saturated; largest unmet share of T, tau_x, y, z
 )
 S = layout("S", S_NAMES)
 
@@ -102,11 +109,11 @@ LOG_COLUMNS = (
     "t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "xT", "yT", "zT",
     "omega1", "omega2", "omega3", "omega4", "qw", "qx", "qy", "qz", "p", "q", "r",
     "vxT", "vyT", "vzT", "yawT", "vcx", "vcy", "vcz", "xI", "yI", "zI", "miss",
-    "rot1", "rot2", "rot3", "rot4",
+    "rot1", "rot2", "rot3", "rot4", "wind_x", "wind_y", "wind_z",
 )
 LOG = layout("Log", LOG_COLUMNS)
 NCOL = len(LOG_COLUMNS)
 
-__all__ = ["ACTUATORS", "AERO", "ATT", "DIST", "FF", "I", "INVYAW", "LAW", "LHG_SPEED", "LIMITS", "LOG",
+__all__ = ["ACTUATORS", "AERO", "ALLOC", "ATT", "DIST", "FF", "I", "INVYAW", "LAW", "LHG_SPEED", "LIMITS", "LOG",
            "LOG_COLUMNS", "LOS", "NCOL", "NO_ROOT", "NV", "P", "PATH", "S", "SPEED", "STARTUP", "THRUST",
            "VEHICLE_NAMES", "code", "layout"]

@@ -4,12 +4,14 @@ Shapes are time-first for one run, ``(T, ...)``; a batch keeps ``(N, T, ...)`` a
 Columns of the trajectory CSV (a header line, then one row per control step):
 
     t, x, y, z, vx, vy, vz, phi, theta, psi, xT, yT, zT, omega1, omega2, omega3, omega4,
-    qw, qx, qy, qz, p, q, r, vxT, vyT, vzT, yawT, vcx, vcy, vcz, xI, yI, zI, miss, rot1, rot2, rot3, rot4
+    qw, qx, qy, qz, p, q, r, vxT, vyT, vzT, yawT, vcx, vcy, vcz, xI, yI, zI, miss, rot1, rot2, rot3, rot4,
+    wind_x, wind_y, wind_z
 
 Units: s, m, m/s, rad, rad/s. (x, y, z) is point C, (xT, yT, zT) point T, all in the world frame;
 (p, q, r) are body rates; omega1..4 are signed rotor speeds (sign(Omega^2) sqrt|Omega^2|); (vcx, vcy,
 vcz) the guidance command; (xI, yI, zI) LHG's predicted intercept point (NaN for other laws); rot1..4
-the rotors' angles about their axes (for rendering); yawT the platform's heading.
+the rotors' angles about their axes (for rendering); yawT the platform's heading; (wind_x, wind_y,
+wind_z) the wind at the vehicle (world, m/s).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ _COLUMNS: list[tuple[str, str, int | None]] = [
     *[(c, "intercept", i) for i, c in enumerate(("xI", "yI", "zI"))],
     ("miss", "miss", None),
     *[(f"rot{j + 1}", "rotor_angle", j) for j in range(4)],
+    *[(c, "wind", i) for i, c in enumerate(("wind_x", "wind_y", "wind_z"))],
 ]
 CSV_COLUMNS = [c for c, _, _ in _COLUMNS]
 # The kernel writes its log rows in quadsim.layout.LOG, whose names are these columns in this order.
@@ -63,6 +66,11 @@ class Trajectory:
     intercept: np.ndarray  # (T, 3) m, NaN unless LHG
     miss: np.ndarray  # (T,) m, |C - T|
     rotor_angle: np.ndarray  # (T, 4) rad
+    wind: np.ndarray | None = None  # (T, 3) m/s, world: the wind at the vehicle (zeros when not given)
+
+    def __post_init__(self) -> None:
+        if self.wind is None:
+            object.__setattr__(self, "wind", np.zeros((self.t.shape[0], 3)))
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -128,6 +136,7 @@ def load_csv(path: str | Path) -> Trajectory:
         v_cmd=get(["vcx", "vcy", "vcz"]), intercept=get(["xI", "yI", "zI"]),
         miss=col["miss"] if col["miss"] is not None else np.linalg.norm(pos - pos_T, axis=1),
         rotor_angle=get([f"rot{j}" for j in range(1, 5)], 0.0),
+        wind=get(["wind_x", "wind_y", "wind_z"], 0.0),
     )
 
 
@@ -144,5 +153,5 @@ def from_table(data: np.ndarray) -> Trajectory:
         omega_rotor=get([f"omega{j}" for j in range(1, 5)]), quat=get(["qw", "qx", "qy", "qz"]),
         omega_b=get(["p", "q", "r"]), vel_T=get(["vxT", "vyT", "vzT"]), yaw_T=col["yawT"],
         v_cmd=get(["vcx", "vcy", "vcz"]), intercept=get(["xI", "yI", "zI"]), miss=col["miss"],
-        rotor_angle=get([f"rot{j}" for j in range(1, 5)]),
+        rotor_angle=get([f"rot{j}" for j in range(1, 5)]), wind=get(["wind_x", "wind_y", "wind_z"]),
     )

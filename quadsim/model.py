@@ -20,6 +20,12 @@ from quadsim.params import QuadParams, SimParams, hover_rotor_speed
 ROTOR_POS_UNIT = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))  # rotor j position / L (body x, y)
 YAW_SIGN = (-1.0, 1.0, -1.0, 1.0)  # sign of d Omega_j^2 about body +z (Eq. 16)
 ROTOR_PERP_INERTIA = 6e-4  # kg m^2, each rotor about its diameters (ours; >= J_v / 2 for a disc)
+
+
+def rotor_perp_inertia(p: QuadParams) -> float:
+    """Each rotor's inertia about its diameters, kg m^2: 6e-4 (Table 1's rotor), or 0.6 J_v for a smaller
+    rotor (a thin disc has J_v / 2; 0.6 J_v allows for the hub and motor bell)."""
+    return min(ROTOR_PERP_INERTIA, 0.6 * p.jv)
 ROTOR_HEIGHT_M = 0.0  # m, rotor centres of mass in the plane of C (discs drawn 2 cm above)
 
 _INTEGRATOR = {
@@ -86,7 +92,7 @@ def hub_inertia(p: QuadParams) -> tuple[float, float, float]:
     is not compensated in z: the rotors spin freely about z, so their J_v is not part of the inertia
     that yaw torques see. The vehicle's yaw inertia with spinning rotors is exactly J_z.
     """
-    mr, L, ip = p.rotor_mass_kg, p.arm_m, ROTOR_PERP_INERTIA
+    mr, L, ip = p.rotor_mass_kg, p.arm_m, rotor_perp_inertia(p)
     ixx = p.jx - 4 * ip - 2 * mr * L * L
     iyy = p.jy - 4 * ip - 2 * mr * L * L
     izz = p.jz - 4 * mr * L * L
@@ -113,7 +119,7 @@ def _spec(p: QuadParams, sp: SimParams) -> mujoco.MjSpec:
         rb = spec.body(f"rotor{j + 1}")
         rb.pos = pos
         rb.mass = p.rotor_mass_kg
-        rb.inertia = [ROTOR_PERP_INERTIA, ROTOR_PERP_INERTIA, p.jv]
+        rb.inertia = [rotor_perp_inertia(p), rotor_perp_inertia(p), p.jv]
         spec.site(f"thrust{j + 1}").pos = pos
         act = spec.actuator(f"rotor{j + 1}")
         act.gear = [0.0, 0.0, 1.0, 0.0, 0.0, YAW_SIGN[j] * p.d / p.b]

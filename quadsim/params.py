@@ -54,6 +54,9 @@ class QuadParams:
     g: float = 9.81  # m/s^2 (Sec. 2)
     actuators: str = "ideal"  # "ideal": signed Omega^2 allowed; "physical": 0 <= Omega <= omega_max
     omega_max_radps: float = 1000.0  # rad/s, rotor speed limit in "physical" mode (ours)
+    omega_min_radps: float = 0.0  # rad/s, lowest rotor speed in "physical" mode (idle; ours)
+    motor_tau_up_s: float = 0.0  # s, first-order motor lag while speeding up, "physical" mode (0: none)
+    motor_tau_down_s: float = 0.0  # s, the same while slowing down (0: none)
     gyro: str = "coherent"  # rotor gyroscopic coupling: "coherent" | "paper" | "off" (docs/paper-notes.md)
     yaw_damping: str = "defs"  # "defs": c_psi = L K_psi / J_z (after Eq. 22); "eq9": K_psi / J_z
     rotor_mass_kg: float = 0.05  # kg, each rotor body; compensated in the hub so the total is m (ours)
@@ -62,10 +65,14 @@ class QuadParams:
         _positive("quad", mass_kg=self.mass_kg, arm_m=self.arm_m, b=self.b, d=self.d, jx=self.jx,
                   jy=self.jy, jz=self.jz, jv=self.jv, g=self.g, omega_max_radps=self.omega_max_radps,
                   rotor_mass_kg=self.rotor_mass_kg)
-        for name in ("kx", "ky", "kz", "kphi", "ktheta", "kpsi"):
+        for name in ("kx", "ky", "kz", "kphi", "ktheta", "kpsi", "omega_min_radps", "motor_tau_up_s",
+                     "motor_tau_down_s"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"quad.{name} = {v!r}: must be a finite number >= 0")
+        if self.omega_min_radps >= self.omega_max_radps:
+            raise ValueError(f"quad.omega_min_radps = {self.omega_min_radps!r}: must be below quad.omega_max_radps "
+                             f"= {self.omega_max_radps!r}")
         _choice("quad", "actuators", self.actuators, ACTUATOR_MODES)
         _choice("quad", "gyro", self.gyro, GYRO_MODES)
         _choice("quad", "yaw_damping", self.yaw_damping, YAW_DAMPING_READINGS)
@@ -223,6 +230,7 @@ FEEDFORWARD_READINGS = ("none", "velocity", "difference")
 LIMIT_READINGS = ("command", "state", "off")
 ATTITUDE_MODELS = ("exact", "paper", "euler")
 INVERSE_YAW = ("desired", "actual")
+ALLOCATIONS = ("clip", "priority")
 DISTRIBUTIONS = ("uniform", "normal", "bang")
 STARTUPS = ("velocity_ramp", "none")
 LHG_SPEEDS = ("current", "design")
@@ -303,6 +311,7 @@ class ControlParams:
     # rates as body rates | euler: Euler-angle errors through the exact 3-2-1 kinematics (singular at 90 deg)
     inverse_yaw: str = "desired"  # psi in Eqs. 20-21's inversion: desired (psi_d = 0) | actual (the measured psi)
     limits: str = "command"  # the 15 m/s and 5 rad/s limits act on: command | state | off
+    allocation: str = "clip"  # physical rotors: clip each rotor | priority (roll/pitch, thrust, yaw; ours)
     vel_limit_mps: float = PAPER_VEL_LIMIT  # m/s per component (Sec. 8)
     rate_limit_radps: float = PAPER_RATE_LIMIT  # rad/s per component (Sec. 8)
     tilt_max_deg: float = 80.0  # deg, limit on the commanded roll and pitch (ours; 180 = none)
@@ -319,6 +328,7 @@ class ControlParams:
         _choice("control", "attitude_model", self.attitude_model, ATTITUDE_MODELS)
         _choice("control", "limits", self.limits, LIMIT_READINGS)
         _choice("control", "inverse_yaw", self.inverse_yaw, INVERSE_YAW)
+        _choice("control", "allocation", self.allocation, ALLOCATIONS)
         if self.tilt_max_deg > 180:
             raise ValueError(f"control.tilt_max_deg = {self.tilt_max_deg!r}: must be in (0, 180] (180: no limit)")
 

@@ -22,6 +22,13 @@ with F_j the per-rotor thrust b Omega_j^2 (signed in "ideal" mode, clamped to [0
 (rotor 1 on body -x, 2 on +y, 3 on +x, 4 on -y; yaw gears -+-+ d/b), (f_w, t_w) the applied world
 force and torque (the disturbance), K and c the translational and rotational damping, J = diag(J_x,
 J_y, J_z) and h = J_v sum_j s_j Omega_j the rotors' angular momentum along body z.
+
+Physical rotors (``quad.actuators = "physical"``) turn at Omega_j in [Omega_min, Omega_max] and follow
+their commanded speed through a first-order lag with separate up and down time constants
+(:func:`motor_step_s`, exact for a command held over the control period; ``quad.motor_tau_up_s``,
+``quad.motor_tau_down_s``, 0 = none). The lag acts where the rotor speeds enter every backend, in the
+kernel's allocation stage, so the engine and the analytic model fly the same lagged speeds; the speed
+held over a period is the lag's value at the period's end.
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from numba import njit
 
 from quadsim.layout import ACTUATORS, NV, I, code
 from quadsim.layout import P as V  # the vehicle block: the first NV fields of the P layout
+from quadsim.motor import motor_step_s  # noqa: F401 - the motors' first-order lag, part of the plant
 from quadsim.params import QuadParams
 
 MINVAL = 1e-15  # MuJoCo's mjMINVAL: a quaternion shorter than this has no rotation
@@ -51,6 +59,7 @@ def vehicle_row(q: QuadParams, spin_sign: tuple[float, float, float, float] | No
         "KX": q.kx, "KY": q.ky, "KZ": q.kz, "CPHI": q.rot_damping[0], "CTH": q.rot_damping[1],
         "CPSI": q.rot_damping[2], "G": q.g, "PHYS": code(ACTUATORS, q.actuators, "quad.actuators"),
         "OMAX2": q.omega_max_radps**2, "SP1": s[0], "SP2": s[1], "SP3": s[2], "SP4": s[3],
+        "OMIN2": q.omega_min_radps**2, "OMIN": q.omega_min_radps, "OMAX": q.omega_max_radps,
     }
     row = np.empty(NV)
     for name in V._fields[:NV]:
@@ -164,5 +173,5 @@ def apply_rotors_s(P, i, w1, w2, w3, w4, ctrl, qvel, row, idx, r):  # noqa: N803
     return o1, o2, o3, o4
 
 
-__all__ = ["MINVAL", "vehicle_row", "accel_s", "actuator_thrust_s", "apply_rotors_s", "hinge_rate_s", "is_physical",
-           "quat_dot_s", "rotor_momentum_s", "rotor_thrust_s", "wrench_s"]
+__all__ = ["MINVAL", "accel_s", "actuator_thrust_s", "apply_rotors_s", "hinge_rate_s", "is_physical", "motor_step_s",
+           "quat_dot_s", "rotor_momentum_s", "rotor_thrust_s", "vehicle_row", "wrench_s"]

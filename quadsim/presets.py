@@ -4,6 +4,8 @@
 - ``paper-literal``: every printed equation as printed.
 - ``paper-best-fit``: the readings that come closest to Table 2, from the search documented in
   docs/paper-notes.md (``scripts/fit_table2.py``).
+- ``physical``: Table 1's vehicle with physical rotors and a controller within their authority.
+- ``x500``: the PX4 x500 simulation model with its motor lag (docs/x500.md, docs/physical.md).
 """
 
 from __future__ import annotations
@@ -35,6 +37,47 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper-best-fit": {
         "guidance.lhg_speed": "current",
         "control.limits": "state",
+    },
+    # Table 1's vehicle with rotors that exist: 0 <= Omega <= 1000 rad/s, the paper's guidance, the
+    # paper's disturbances off (their 50 N m is four times the 12.5 N m roll authority). What changed
+    # in the controller: loop bandwidths within the actuators' authority (same bandwidth rule, Eqs.
+    # 43-44 and 49-50), priority allocation, a 40 deg tilt limit (docs/physical.md).
+    "physical": {
+        "quad.actuators": "physical",
+        "disturbance.enabled": False,
+        "control.allocation": "priority",
+        "control.omega_s": 6.0,
+        "control.omega_p": 1.0,
+        "control.tilt_max_deg": 40.0,
+    },
+    # The PX4 x500 simulation model (PX4-gazebo-models x500/x500_base model.sdf; docs/x500.md) on the
+    # paper's plus geometry, physical rotors with its motor lag, a drag model that fits its size;
+    # the paper's disturbances off (100 N is three times its maximum thrust): it flies in wind instead.
+    "x500": {
+        "quad.mass_kg": 2.0,
+        "quad.jx": 0.0217,
+        "quad.jy": 0.0217,
+        "quad.jz": 0.040,
+        "quad.b": 8.549e-6,
+        "quad.d": 1.368e-7,
+        "quad.arm_m": 0.246,
+        "quad.omega_max_radps": 1000.0,
+        "quad.motor_tau_up_s": 0.0125,
+        "quad.motor_tau_down_s": 0.025,
+        "quad.jv": 2.65e-5,
+        "quad.rotor_mass_kg": 0.016,
+        "quad.kx": 0.55,
+        "quad.ky": 0.55,
+        "quad.kz": 0.37,
+        "quad.kphi": 0.146,
+        "quad.ktheta": 0.146,
+        "quad.kpsi": 0.016,
+        "quad.actuators": "physical",
+        "disturbance.enabled": False,
+        "control.allocation": "priority",
+        "control.omega_s": 14.0,
+        "control.omega_p": 1.0,
+        "control.tilt_max_deg": 30.0,
     },
 }
 

@@ -68,12 +68,18 @@ METRICS: tuple[Metric, ...] = (
     Metric("energy_j", "J", float, "ENERGY", "rotors' aerodynamic work, integral of sum d |Omega|^3 dt"),
     Metric("control_steps", "", int, "NCTRL", "control decisions that flew the vehicle"),
     Metric("sim_steps", "", int, None, "physics steps taken"),
+    Metric("sat_fraction", "", float, None, "share of control steps with a rotor request out of its limits"),
+    Metric("unmet_thrust_max", "", float, "UNT", "largest unmet share of the thrust request (physical rotors)"),
+    Metric("unmet_roll_max", "", float, "UNX", "largest unmet share of the roll torque request"),
+    Metric("unmet_pitch_max", "", float, "UNY", "largest unmet share of the pitch torque request"),
+    Metric("unmet_yaw_max", "", float, "UNZ", "largest unmet share of the yaw torque request"),
     Metric("wall_s", "s", float, None, "wall time of the run"),
 )
 METRIC_NAMES = tuple(m.name for m in METRICS)
 INT_METRICS = tuple(m.name for m in METRICS if m.kind is int)
 RECORD_KEYS = ("status", *METRIC_NAMES)  # the keys of every run record, in order (an error adds "error")
-# The export's metric columns: the four headline metrics first, then the others in METRICS order
+# The export's metric columns: the four headline metrics first, then the others in METRICS order (new
+# metrics go after sim_steps, so that the export's older columns keep their places)
 # (wall time, which no two runs share, is kept in the store but not exported).
 HEADLINE = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j")
 EXPORT_METRICS = HEADLINE + tuple(n for n in METRIC_NAMES if n not in HEADLINE and n != "wall_s")
@@ -92,6 +98,7 @@ def record_from_state(s: Any, sim_steps: int, wall_s: float) -> dict[str, Any]:
             rec[m.name] = int(v)
         else:
             rec[m.name] = v if math.isfinite(v) else None
+    rec["sat_fraction"] = float(s[S.NSAT]) / max(1.0, float(s[S.NCTRL]))
     rec["sim_steps"] = int(sim_steps)
     rec["wall_s"] = float(wall_s)
     return {k: rec[k] for k in RECORD_KEYS}

@@ -41,7 +41,8 @@ def run_table2(preset: str | None = None, sets: list[str] | None = None, config_
             "conf": len(rows) + 1, "label": label, "law": law, "speed_kmh": v,
             "t_final_s": m["t_final_s"], "max_speed_mps": m["max_speed_mps"], "min_miss_m": m["min_miss_m"],
             "miss_m": m["miss_m"], "energy_j": m["energy_j"], "max_rate_radps": m["max_rate_radps"],
-            "status": m["status"], "paper_t_final_s": paper_t, "paper_max_speed_mps": paper_v,
+            "status": m["status"], "sat_fraction": m["sat_fraction"], "paper_t_final_s": paper_t,
+            "paper_max_speed_mps": paper_v,
         })
         trajs.append(res.traj)
     return rows, trajs
@@ -62,4 +63,34 @@ def format_table(rows: list[dict[str, Any]], preset: str) -> str:
         lines.append(f"| {r['conf']} | {r['law']} | {r['speed_kmh']} | {r['status']} | {f(r['t_final_s'])} | "
                      f"{r['paper_t_final_s']:.3f} | {f(dt, '+.3f')} | {f(r['max_speed_mps'])} | "
                      f"{r['paper_max_speed_mps']:.3f} | {f(dv, '+.3f')} | {f(r['min_miss_m'], '.4f')} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_compare(presets: list[str], sets: list[str] | None = None, config_file: str | None = None
+                ) -> dict[str, Any]:
+    """The six configurations under each preset: ``{"presets": [...], "rows": [...]}``, each row of
+    :func:`run_table2` with its ``preset``, in preset order then the paper's."""
+    rows = []
+    for name in presets:
+        for r in run_table2(name, sets, config_file)[0]:
+            rows.append({"preset": name, **r})
+    return {"presets": list(presets), "rows": rows}
+
+
+def format_compare(out: dict[str, Any]) -> str:
+    """The comparison as one markdown table: t_F, max speed, status and sat_fraction per preset."""
+    def f(v: float | None, fmt: str = ".2f") -> str:
+        return "-" if v is None else format(v, fmt)
+
+    presets = out["presets"]
+    head = "| conf | law | v_T km/h | paper t_F / v_max | " + " | ".join(
+        f"{p}: t_F s / v_max m/s / status / sat" for p in presets) + " |"
+    lines = [f"Table 2 under {', '.join(presets)}", "", head, "|---:|:---|---:|---:|" + "---:|" * len(presets)]
+    by = {(r["preset"], r["conf"]): r for r in out["rows"]}
+    for conf in range(1, 7):
+        r0 = by[(presets[0], conf)]
+        cells = [f"{f(by[(p, conf)]['t_final_s'])} / {f(by[(p, conf)]['max_speed_mps'], '.1f')} / "
+                 f"{by[(p, conf)]['status']} / {f(by[(p, conf)]['sat_fraction'])}" for p in presets]
+        lines.append(f"| {conf} | {r0['law']} | {r0['speed_kmh']} | {r0['paper_t_final_s']:.2f} / "
+                     f"{r0['paper_max_speed_mps']:.1f} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

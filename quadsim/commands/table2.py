@@ -14,12 +14,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object {preset, rows}")
     p.add_argument("--plot", metavar="DIR", help="also draw BPG against LHG for the three speeds into DIR")
+    p.add_argument("--compare", metavar="P1,P2,...",
+                   help="the six configurations under each of these presets in one table (e.g. "
+                        "coherent,physical,x500); --json gives {presets, rows} with a preset per row")
     p.set_defaults(func=_table2)
 
 
 def _table2(args: argparse.Namespace) -> int:
     from quadsim.table2 import format_table, run_table2
 
+    if args.compare is not None:
+        return _compare(args)
     preset = args.preset or "coherent"
     rows, trajs = run_table2(preset, args.sets, args.config, keep_trajectories=bool(args.plot))
     if args.plot:
@@ -30,4 +35,22 @@ def _table2(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps({"preset": preset, "rows": rows}) + "\n")
     else:
         sys.stdout.write(format_table(rows, preset))
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from quadsim.config import ConfigError
+    from quadsim.presets import PRESETS
+    from quadsim.table2 import format_compare, run_compare
+
+    names = [n.strip() for n in args.compare.split(",") if n.strip()]
+    for n in names:
+        if n not in PRESETS:
+            raise ConfigError(f"--compare {n!r}: must be a comma-separated list of {' | '.join(PRESETS)}")
+    if not names:
+        raise ConfigError(f"--compare {args.compare!r}: give at least one preset ({' | '.join(PRESETS)})")
+    if args.preset:
+        raise ConfigError("--compare with --preset: the presets to compare are the --compare list")
+    out = run_compare(names, args.sets, args.config)
+    sys.stdout.write(json.dumps(out) + "\n" if args.json else format_compare(out))
     return 0
