@@ -16,6 +16,7 @@ Disturbances are drawn inside the kernel from a counter-based generator keyed by
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
@@ -152,21 +153,20 @@ class Driver:
                     self.fill(freed, jobs, on_result)
 
 
-_PACK_CACHE: dict[tuple, np.ndarray] = {}
+_PACK_CACHE: dict[Config, np.ndarray] = {}
 
 
 def _packed(cfg: Config) -> np.ndarray:
-    """kernel.pack(cfg), cached on the config without its seed (P rows do not depend on sim.seed)."""
-    sp = cfg.sim
-    key = (cfg.quad, cfg.platform, cfg.guidance, cfg.control, cfg.disturbance, sp.dt_s, sp.integrator,
-           sp.control_dt_s, sp.t_max_s, sp.capture_m, sp.divergence_m)
+    """kernel.pack(cfg), cached on the whole config with its seed set to 0 (the seed's halves are written
+    into the row per run: :meth:`Driver._prepare`). Every section is in the key, so a section added to
+    Config can never be served another config's row."""
+    key = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, seed=0))
     row = _PACK_CACHE.get(key)
     if row is None:
         if len(_PACK_CACHE) > 4096:
             _PACK_CACHE.clear()
         row = _PACK_CACHE[key] = kernel.pack(cfg)
     return row
-
 
 
 LOG_BYTES = 1 << 30  # 1 GiB of trajectory logs for a batch's slots, at most

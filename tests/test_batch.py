@@ -233,3 +233,13 @@ def test_a_python_path_in_run_many_equals_sim_run() -> None:
     assert [r["status"] for r in ana] == [r["status"] for r in many]
     # the path is really used: a static platform at the same start ends differently
     assert _same(many[0], batch.run_many(cfgs[:1], "engine")[0]) != []
+
+
+def test_batched_rows_are_never_another_configs() -> None:
+    # configs that differ only in a section packed late (wind) must not share a cached P row
+    calm = _cfg(sim__seed=1)
+    windy = config.replace(calm, **{"wind.mean_mps": [6.0, 0.0, 0.0], "wind.turbulence": "light"})
+    a = batch.run_many([windy, calm], "engine", batch=1)
+    assert _same(a[1], sim.run(calm, log=False).metrics) == []
+    assert _same(a[0], sim.run(windy, log=False).metrics) == []
+    assert _same(a[0], a[1]) != []
