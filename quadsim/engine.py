@@ -99,10 +99,8 @@ class SingleEngine:
 
     def __init__(self, m: mujoco.MjModel, idx: ModelIndex, nsub: int) -> None:
         self.m, self.d = m, mujoco.MjData(m)
-        qpos, qvel = initial_qpos_qvel(m, idx)
-        self.d.qpos[:] = qpos
-        self.d.qvel[:] = qvel
-        mujoco.mj_forward(m, self.d)
+        self.idx = idx
+        self.reset()
         d = self.d
         self.qpos, self.qvel, self.ctrl = d.qpos.reshape(1, -1), d.qvel.reshape(1, -1), d.ctrl.reshape(1, -1)
         self.mocap_pos = d.mocap_pos.reshape(1, *d.mocap_pos.shape)
@@ -110,6 +108,14 @@ class SingleEngine:
         self.xfrc = d.xfrc_applied.reshape(1, *d.xfrc_applied.shape)
         self.I = kernel.model_indices(idx)
         self.nsub = int(nsub)
+
+    def reset(self) -> None:
+        """A fresh MjData state (the model's defaults) with Sec. 8's start: point C at rest at the origin."""
+        mujoco.mj_resetData(self.m, self.d)
+        qpos, qvel = initial_qpos_qvel(self.m, self.idx)
+        self.d.qpos[:] = qpos
+        self.d.qvel[:] = qvel
+        mujoco.mj_forward(self.m, self.d)
 
     def advance(self, runs, nmax: int, stop_on_end: bool = False) -> int:  # noqa: ANN001 - loop.Runs
         """Up to nmax periods (the run is the only row: it stops when it ends); returns 1 or 0."""

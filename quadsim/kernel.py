@@ -196,6 +196,9 @@ def _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,  # 
         if v_tri != v_c:  # the triangle's direction, flown at the current speed (Eq. 38)
             vcx, vcy, vcz = vcx * v_c / v_tri, vcy * v_c / v_tri, vcz * v_c / v_tri
         ix, iy, iz = xt + vtx * tgo, yt + vty * tgo, zt + vtz * tgo
+    elif law == LAW.external:  # a command written into the state row by its caller (quadsim.envs)
+        vcx, vcy, vcz = s[S.CMDX], s[S.CMDY], s[S.CMDZ]
+        s[S.VC] = math.sqrt(vcx * vcx + vcy * vcy + vcz * vcz)
     else:  # proportional navigation
         if s[S.NCTRL] == 0.0:
             ux, uy, uz = rx / miss, ry / miss, rz / miss

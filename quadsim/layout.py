@@ -40,7 +40,7 @@ def code(table: Any, value: str, key: str) -> float:
 
 
 # ---- code tables (the allowed values of quadsim.params, in their order) ---------------------------
-LAW = layout("Law", params.LAWS)
+LAW = layout("Law", (*params.LAWS, "external"))  # "external": the command comes from S.CMD* (quadsim.envs)
 LOS = layout("Los", params.LOS_READINGS)
 AERO = layout("Aero", params.AERO_ANGLE_READINGS)
 NO_ROOT = layout("NoRoot", params.NO_ROOT_READINGS)
@@ -94,6 +94,7 @@ S_NAMES = (
     "OM1", "OM2", "OM3", "OM4",  # signed rotor speeds, rad/s (the motors' actual speeds when they lag)
     "GU", "GV1", "GV2", "GW1", "GW2",  # Dryden filter states (quadsim.wind)
     "WX", "WY", "WZ",  # the wind at the vehicle, m/s world
+    "CMDX", "CMDY", "CMDZ",  # an external velocity command (law code LAW.external), m/s world
     # metrics (quadsim.schema.METRICS)
     "TFINAL", "MISS", "MINMISS", "MAXSPEED", "MAXRATE", "OMIN", "OMAX", "ENERGY",
     "NSAT", "UNT", "UNX", "UNY", "UNZ",  # steps with a rotor saturated; largest unmet share of T, tau_x, y, z

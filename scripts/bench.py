@@ -10,6 +10,8 @@ Figures (physics steps per wall second unless noted):
 - ``single_steps_per_s``: one full engagement with logging (``sim.run(cfg, log=True)``, the default
   config: LHG at 30 km/h with disturbances), sim steps / wall time of the call; the first call (numba
   compile) is excluded, the median of the repeats is reported.
+- ``single_x500_wind_steps_per_s``: the same engagement with the x500 preset in 4 m/s wind and moderate
+  turbulence (motor lag, priority allocation, the Dryden filters on every control step).
 - ``bare_batch_steps_per_s``: ``mujoco.batch.Batch.step()`` of N = 1024 simulations of the scene.
 - ``batch_steps_per_s``: the full closed loop on that Batch (``batch.run_many``, N = 1024 runs of the
   default config with seeds 0..N-1, shortened to ``sim.t_max_s``), sim steps / wall of the call.
@@ -35,6 +37,9 @@ import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported, for quadsim.render's figures
 
+# The physical vehicle in wind: motor lag, priority allocation, Dryden turbulence (issue 11's cost bound)
+PHYSICAL = ("x500", ("wind.mean_mps=[4, 0, 0]", 'wind.turbulence="moderate"'))
+
 GOALS = {"single_over_bare": 0.40, "batch_over_bare_batch": 0.70, "analytic_batch_steps_per_s": 4.5e6,
          "table2_wall_s": 2.0}
 
@@ -51,10 +56,10 @@ def bare_mj_step(integrator: str, seconds: float) -> float:
     return engine.bare_step_rate(m, d, seconds)
 
 
-def single(repeats: int) -> tuple[float, int]:
+def single(repeats: int, preset: str | None = None, sets: tuple[str, ...] = ()) -> tuple[float, int]:
     from quadsim import config, sim
 
-    cfg = config.build({})
+    cfg = config.resolve(None, preset, list(sets))
     rates = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -173,12 +178,15 @@ def main(argv: list[str] | None = None) -> int:
 
     by_int = {name: bare_mj_step(name, bare_s) for name in ("euler", "implicitfast", "rk4")}
     single(1)  # compile
-    bare, sing = [], []
+    single(1, *PHYSICAL)
+    bare, sing, phys = [], [], []
     for _ in range(rounds):
         bare.append(bare_mj_step("rk4", bare_s))
         rate, steps = single(3 if q else 5)
         sing.append(rate)
-    log(f"bare mj_step {statistics.median(bare):.0f}/s, single {statistics.median(sing):.0f}/s")
+        phys.append(single(3 if q else 5, *PHYSICAL)[0])
+    log(f"bare mj_step {statistics.median(bare):.0f}/s, single {statistics.median(sing):.0f}/s, "
+        f"x500 in wind {statistics.median(phys):.0f}/s")
 
     n_b, t_b = 1024, (0.1 if q else 0.4)
     closed_loop("engine", 64, 0.05)  # compile the batch kernels
@@ -202,6 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         "bare_mj_step_by_integrator": by_int,
         "single_steps_per_s": statistics.median(sing),
         "single_engagement_steps": steps,
+        "single_x500_wind_steps_per_s": statistics.median(phys),
         "bare_batch_steps_per_s": statistics.median(bb),
         "batch_steps_per_s": statistics.median(bc),
         "batch_n": n_b, "batch_t_max_s": t_b,
@@ -212,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         "table2_wall_s": t2,
     }
     res["single_over_bare"] = res["single_steps_per_s"] / res["bare_mj_step_per_s"]
+    res["single_x500_wind_over_bare"] = res["single_x500_wind_steps_per_s"] / res["bare_mj_step_per_s"]
     res["batch_over_bare_batch"] = res["batch_steps_per_s"] / res["bare_batch_steps_per_s"]
     res["batch_over_bare_mj_step"] = res["batch_steps_per_s"] / res["bare_mj_step_per_s"]
     res["analytic_over_single"] = res["analytic_batch_steps_per_s"] / res["single_steps_per_s"]
