@@ -78,9 +78,9 @@ def _render(args: argparse.Namespace) -> int:
         raise UserError(f"cannot load the renderer ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
                         f"check MUJOCO_GL (unset it for EGL) and run: python -m quadsim.egl_check") from None
     try:
-        stats = render.render_run(cfg, args.output, traj=traj, camera=args.camera, width=args.width,
-                                  height=args.height, fps=args.fps, speed=args.speed, hold_s=args.hold,
-                                  msaa=args.msaa)
+        stats = run_and_render(cfg, args.output, traj=traj, camera=args.camera, width=args.width,
+                               height=args.height, fps=args.fps, speed=args.speed, hold_s=args.hold,
+                               msaa=args.msaa)
     except render.RenderUnavailable as e:
         raise UserError(str(e)) from None
     for note in stats["notes"]:
@@ -89,3 +89,21 @@ def _render(args: argparse.Namespace) -> int:
                      f"{stats['fps']:g} fps ({stats['video_s']:.1f} s of video) in {stats['wall_s']:.1f} s "
                      f"({stats['fps_wall']:.0f} frames/s)\n")
     return 0
+
+
+def run_and_render(cfg, out, *, traj=None, **kw):  # noqa: ANN001, ANN201 - see render.render_log
+    """Run the engagement of ``cfg`` unless ``traj`` (a replayed log) is given, then render the log.
+
+    The render package only draws logs; running the simulation is this command's part. Keyword
+    arguments are :func:`quadsim.render.render_log`'s. Returns its dict (with ``notes``).
+    """
+    from quadsim import render
+
+    replay = traj is not None
+    status = ""
+    if traj is None:
+        from quadsim import sim
+
+        result = sim.run(cfg)
+        traj, status = result.traj, str(getattr(result, "status", "") or "")
+    return render.render_log(cfg, out, traj=traj, status=status, replay=replay, **kw)

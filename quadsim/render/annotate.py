@@ -1,0 +1,96 @@
+"""What a config says about a log it did not necessarily make: the road to draw and the law to show.
+
+Reads the config's platform path (``quadsim.scenario.platform_state``, an analytic path, not a
+simulation) and compares it with the logged platform positions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from quadsim.log import Trajectory
+from quadsim.render.errors import one_line
+from quadsim.render.overlays import Annotations, decimate
+
+
+def _lap_s(pp: Any) -> float:
+    v = float(pp.speed_mps)
+    if v <= 0:
+        return 0.0
+    if pp.path == "circle":
+        return 2 * math.pi * pp.track_rho_m / v
+    if pp.path == "racetrack":
+        return (2 * pp.track_h_m + 2 * math.pi * pp.track_rho_m) / v  # an upper bound on one lap
+    return 0.0
+
+
+def platform_track(pp: Any, traj: Trajectory) -> tuple[np.ndarray, str]:
+    """The platform's whole path (K, 3) m for the road, and a note ('' when it is the config's path).
+
+    The path comes from ``quadsim.scenario.platform_state`` over one lap (racetrack, circle) or the
+    run (line). It falls back to the logged platform positions when the scenario module is missing or
+    its path does not pass within 1 m of the logged one (a replayed CSV from another config).
+    """
+    logged = np.asarray(traj.pos_T, float)
+    try:
+        from quadsim.scenario import platform_state
+    except ImportError:
+        return logged, ""
+    t_end = float(traj.t[-1]) if len(traj) else 0.0
+    lap = _lap_s(pp)
+    span = lap if lap > 0 else 1.2 * t_end + 5.0
+    if float(pp.speed_mps) <= 0:
+        return logged, ""
+    t = np.linspace(0.0, span, 3000)
+    try:
+        path = np.asarray(platform_state(t, pp)[0], float)
+    except Exception as e:  # noqa: BLE001 - drawing the road must not stop a render
+        return logged, f"road drawn from the log: platform_state failed ({one_line(e)})"
+    if lap > 0:  # cut at the first return to the start, after having left it
+        d0 = np.linalg.norm(path - path[0], axis=1)
+        left = np.nonzero(d0 > 2.0 * pp.track_rho_m)[0]
+        if len(left):
+            back = np.nonzero((np.arange(len(path)) > left[0]) & (d0 < 0.01 * span * pp.speed_mps + 0.5))[0]
+            if len(back):
+                path = np.vstack([path[: back[0] + 1], path[:1]])
+    sample = logged[decimate(logged, 200)]
+    dense = path[decimate(path, 2000)] if len(path) > 2000 else path
+    gap = float(np.min(np.linalg.norm(sample[:, None, :] - dense[None, :, :], axis=2), axis=1).max())
+    if gap > 1.0:
+        return logged, (f"road drawn from the log: the config's platform path is {gap:.1f} m from the logged "
+                        f"one (pass the --preset/--set the CSV was made with)")
+    return path, ""
+
+
+def law_label(cfg: Any, traj: Trajectory, replay: bool) -> str:
+    """The law for the HUD: the config's, unless a replayed log contradicts it."""
+    law = str(cfg.guidance.law).upper()
+    if replay:
+        has_intercept = bool(np.isfinite(traj.intercept).all(axis=1).any())
+        if has_intercept and law != "LHG":
+            return "LHG"
+        if not has_intercept and law == "LHG":
+            return "?"
+    return law
+
+
+
+def annotations_for(cfg: Any, traj: Trajectory, *, replay: bool, status: str = "", camera: str = "chase",
+                    title: str | None = None) -> tuple[Annotations, str]:
+    """The overlays' text and road for a log drawn with ``cfg``, and a note ('' or one line for stderr).
+
+    Parameters
+    ----------
+    cfg : the config the log was made with (``replay`` False) or is drawn with (a CSV, ``replay`` True:
+        the HUD then shows the logged platform speed, and the law the log's columns imply).
+    traj : the log. status : the run's exit status, '' when unknown. camera : named in the title.
+    """
+    track, note = platform_track(cfg.platform, traj)
+    law = law_label(cfg, traj, replay)
+    ann = Annotations(law=law, platform_speed_kmh=None if replay else float(cfg.platform.speed_kmh),
+                      status=status, capture_m=float(cfg.sim.capture_m), track=track,
+                      title=title if title is not None else f"quadsim  {law}  {camera} camera")
+    return ann, note

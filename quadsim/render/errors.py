@@ -1,0 +1,19 @@
+"""What the render package raises: one-line messages that say what failed and what to do."""
+
+from __future__ import annotations
+
+from quadsim._gl import install_hint
+
+
+class RenderUnavailable(RuntimeError):
+    """No OpenGL context could be made. ``str()`` is one line that names the packages to install."""
+
+    def __init__(self, reason: str, hint: bool = True):
+        self.reason = reason
+        super().__init__(f"{reason}; on Debian/Ubuntu install Mesa's EGL: {install_hint()} "
+                         f"(then check with: python -m quadsim.egl_check)" if hint else reason)
+
+def one_line(e: BaseException) -> str:
+    """``Type: message`` on one line, at most 200 characters of message."""
+    text = " ".join(str(e).split())
+    return f"{type(e).__name__}: {text[:200]}" if text else type(e).__name__
