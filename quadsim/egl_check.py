@@ -9,8 +9,6 @@ installs but says what rendering needs.
 
 from __future__ import annotations
 
-import ctypes.util
-import os
 import sys
 import time
 
@@ -18,24 +16,7 @@ import time
 from quadsim import _gl  # before mujoco: MUJOCO_GL=egl unless the user chose a backend
 # isort: on
 
-_VENDOR_DIRS = ("/usr/share/glvnd/egl_vendor.d", "/etc/glvnd/egl_vendor.d")
-
-
-def missing_pieces() -> list[str]:
-    """Which parts of Mesa's EGL stack are absent on this (Linux) machine, as package names."""
-    missing = []
-    if ctypes.util.find_library("EGL") is None:
-        missing.append("libegl1")
-    vendors = [f for d in _VENDOR_DIRS if os.path.isdir(d) for f in os.listdir(d)]
-    if not any("mesa" in f for f in vendors):
-        missing.append("libegl-mesa0")
-    if ctypes.util.find_library("GL") is None:
-        missing.append("libgl1")
-    if not any(os.path.exists(f"/usr/lib/{arch}/dri/swrast_dri.so")
-               for arch in ("x86_64-linux-gnu", "aarch64-linux-gnu")) and not os.path.exists(
-            "/usr/lib/dri/swrast_dri.so"):
-        missing.append("libgl1-mesa-dri")
-    return missing
+missing_pieces = _gl.missing_pieces  # kept here: the name this module has always offered
 
 
 def check() -> tuple[bool, str]:
@@ -54,10 +35,8 @@ def check() -> tuple[bool, str]:
     pieces = missing_pieces() if sys.platform.startswith("linux") else []
     if pieces:
         lines.append("missing here: " + ", ".join(pieces))
-    hint = _gl.install_hint()
-    if _gl.backend() != "egl":
-        lines.append(f"MUJOCO_GL={_gl.backend()} is set; unset it to use EGL (quadsim's default)")
-    lines.append(f"to render videos (quadsim render, make demo), install Mesa's EGL: {hint}")
+    if _gl.backend() == "egl":  # (for another backend the reason already says what to do)
+        lines.append(f"to render videos (quadsim render, make demo), install Mesa's EGL: {_gl.install_hint()}")
     return False, "\n".join(lines)
 
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 # isort: off
-from quadsim import _gl  # noqa: F401 - sets MUJOCO_GL=egl (unless set) before anything imports mujoco
+from quadsim import _gl  # sets MUJOCO_GL=egl (unless set) before anything imports mujoco
 # isort: on
 
 CAMERAS = ("chase", "side", "top", "platform")  # quadsim.render.CAMERAS (not imported: keeps --help fast)
@@ -40,6 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _check(args: argparse.Namespace) -> str:
+    """The options checked before the renderer loads: the output's suffix, the rates' signs, the hold."""
+    import math
     from pathlib import Path
 
     from quadsim.cli import UserError
@@ -47,42 +49,90 @@ def _check(args: argparse.Namespace) -> str:
     suffix = Path(args.output).suffix.lower()
     if suffix not in (".mp4", ".gif"):
         raise UserError(f"-o {args.output!r}: the output must end in .mp4 or .gif")
-    for name in ("width", "height"):
-        v = getattr(args, name)
-        if v is not None and not 16 <= v <= 8192:
-            raise UserError(f"--{name} {v}: must be between 16 and 8192 px")
-        if v is not None and suffix == ".mp4" and v % 2:
-            raise UserError(f"--{name} {v}: must be even for MP4 (H.264 in yuv420p), e.g. {v - 1}")
     for name, v in (("fps", args.fps), ("speed", args.speed)):
-        if v is not None and not (0 < v < 1e6):
+        if v is not None and not (math.isfinite(v) and v > 0):
             raise UserError(f"--{name} {v:g}: must be > 0")
     if not 0 <= args.hold <= 60:
         raise UserError(f"--hold {args.hold:g}: must be between 0 and 60 s")
     return suffix
 
 
+def _check_rates(args: argparse.Namespace, suffix: str, render) -> None:  # noqa: ANN001 - the package
+    """--width, --height, --fps and --speed within what a video can show (exit 2 otherwise)."""
+    from quadsim.cli import UserError
+
+    lo, hi = render.SIZE_RANGE
+    for name in ("width", "height"):
+        v = getattr(args, name)
+        if v is not None and not lo <= v <= hi:
+            raise UserError(f"--{name} {v}: must be between {lo} and {hi} px")
+        if v is not None and suffix == ".mp4" and v % 2:
+            raise UserError(f"--{name} {v}: must be even for MP4 (H.264 in yuv420p), e.g. {v - 1}")
+
+    lo, hi = render.FPS_RANGE[suffix]
+    if args.fps is not None and not lo <= args.fps <= hi:
+        raise UserError(f"--fps {args.fps:g}: must be between {lo:g} and {hi:g} for {suffix[1:].upper()}"
+                        + (" (GIF frame delays are in 1/100 s)" if suffix == ".gif" else ""))
+    lo, hi = render.SPEED_RANGE
+    if not lo <= args.speed <= hi:
+        raise UserError(f"--speed {args.speed:g}: must be between {lo:g} and {hi:g} simulated s per video s")
+
+
+def _check_frames(args: argparse.Namespace, suffix: str, t_span_s: float, render) -> None:  # noqa: ANN001
+    """Refuse, before drawing, a video past ``render.MAX_FRAMES`` frames, naming the options to change."""
+    from quadsim.cli import UserError
+
+    fps = args.fps or render.DEFAULTS[suffix][2]
+    moving, held = render.frame_counts(0.0, t_span_s, fps, args.speed, args.hold)
+    if moving + held <= render.MAX_FRAMES:
+        return
+    named = [f"--fps {fps:g}" if args.fps is not None else f"--fps {fps:g} (the default)"]
+    if args.speed != 1.0:
+        named.insert(0, f"--speed {args.speed:g}")
+    raise UserError(f"{' with '.join(named)}: {moving + held:,} frames for the {t_span_s:g} s log"
+                    f"{f' and --hold {args.hold:g}' if held else ''}; the limit is {render.MAX_FRAMES:,} "
+                    f"frames (raise --speed or lower --fps)")
+
+
 def _render(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from quadsim import config
     from quadsim.cli import UserError
 
-    _check(args)
+    suffix = _check(args)
     cfg = config.resolve(args.config, args.preset, args.sets)
     traj = None
     if args.from_csv:
         from quadsim.cli import load_trajectory
 
         traj = load_trajectory(args.from_csv)
+    if _gl.backend() not in _gl.BACKENDS:  # before mujoco's import, which fails on it less clearly
+        raise UserError(f"MUJOCO_GL={_gl.backend()!r}: quadsim renders with {_gl.SUPPORTED}")
     try:
         from quadsim import render
     except Exception as e:  # noqa: BLE001 - mujoco's import fails on a bad MUJOCO_GL: one line
         raise UserError(f"cannot load the renderer ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
                         f"check MUJOCO_GL (unset it for EGL) and run: python -m quadsim.egl_check") from None
+    _check_rates(args, suffix, render)
+    out = Path(args.output)
+    existed = out.is_file()
+    kept = " (the file already there is unchanged)" if existed else ""
     try:
-        stats = run_and_render(cfg, args.output, traj=traj, camera=args.camera, width=args.width,
-                               height=args.height, fps=args.fps, speed=args.speed, hold_s=args.hold,
-                               msaa=args.msaa)
+        render.check_output(out)  # before simulating or drawing anything
+    except render.OutputError as e:
+        raise UserError(f"-o {e}") from None
+    if traj is not None:
+        _check_frames(args, suffix, float(traj.t[-1] - traj.t[0]), render)
+    try:
+        stats = run_and_render(cfg, out, traj=traj, check=lambda log: _check_frames(
+                                   args, suffix, float(log.t[-1] - log.t[0]), render),
+                               camera=args.camera, width=args.width, height=args.height, fps=args.fps,
+                               speed=args.speed, hold_s=args.hold, msaa=args.msaa)
     except render.RenderUnavailable as e:
         raise UserError(str(e)) from None
+    except render.OutputError as e:
+        raise UserError(f"-o {e}{kept}") from None
     for note in stats["notes"]:
         sys.stderr.write(f"quadsim render: note: {note}\n")
     sys.stdout.write(f"wrote {stats['path']}: {stats['frames']} frames, {stats['width']}x{stats['height']} at "
@@ -91,11 +141,12 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_and_render(cfg, out, *, traj=None, **kw):  # noqa: ANN001, ANN201 - see render.render_log
+def run_and_render(cfg, out, *, traj=None, check=None, **kw):  # noqa: ANN001, ANN201 - see render.render_log
     """Run the engagement of ``cfg`` unless ``traj`` (a replayed log) is given, then render the log.
 
-    The render package only draws logs; running the simulation is this command's part. Keyword
-    arguments are :func:`quadsim.render.render_log`'s. Returns its dict (with ``notes``).
+    The render package only draws logs; running the simulation is this command's part. ``check`` is
+    called with the log before drawing (to refuse it); the other keyword arguments are
+    :func:`quadsim.render.render_log`'s. Returns its dict (with ``notes``).
     """
     from quadsim import render
 
@@ -106,4 +157,6 @@ def run_and_render(cfg, out, *, traj=None, **kw):  # noqa: ANN001, ANN201 - see 
 
         result = sim.run(cfg)
         traj, status = result.traj, str(getattr(result, "status", "") or "")
+    if check is not None:
+        check(traj)
     return render.render_log(cfg, out, traj=traj, status=status, replay=replay, **kw)

@@ -28,13 +28,14 @@ from quadsim.render.annotate import annotations_for, law_label, platform_track
 from quadsim.render.bench import bench_render, synthetic_trajectory
 from quadsim.render.camera import CAMERAS, CameraTrack, camera_track, project
 from quadsim.render.compose import render_log, render_run, render_video
-from quadsim.render.errors import RenderUnavailable
+from quadsim.render.errors import OutputError, RenderUnavailable
 from quadsim.render.gl import Renderer, egl_status
 from quadsim.render.overlays import Annotations, Geoms, decimate, lines, road, simplify, spheres
-from quadsim.render.timing import FrameStates, frame_times, sample_states
-from quadsim.render.video import DEFAULTS, FORMATS, VideoWriter, video_format
+from quadsim.render.timing import MAX_FRAMES, SPEED_RANGE, FrameStates, frame_counts, frame_times, sample_states
+from quadsim.render.video import DEFAULTS, FORMATS, FPS_RANGE, SIZE_RANGE, VideoWriter, check_output, video_format
 
-__all__ = ["Annotations", "CAMERAS", "CameraTrack", "DEFAULTS", "EGL_PACKAGES", "FORMATS", "FrameStates",
+__all__ = ["Annotations", "CAMERAS", "CameraTrack", "DEFAULTS", "EGL_PACKAGES", "FORMATS", "FPS_RANGE", "FrameStates",
+           "MAX_FRAMES", "OutputError", "SIZE_RANGE", "SPEED_RANGE", "check_output", "frame_counts",
            "Geoms", "RenderUnavailable", "Renderer", "VideoWriter", "annotations_for", "bench_render",
            "camera_track", "decimate", "egl_status", "frame_times", "install_hint", "law_label", "lines",
            "platform_track", "project", "render_log", "render_run", "render_video", "road",

@@ -48,7 +48,7 @@ from quadsim.render.overlays import (
     towards,
 )
 from quadsim.render.timing import frame_times, sample_states
-from quadsim.render.video import DEFAULTS, VideoWriter, video_format
+from quadsim.render.video import DEFAULTS, VideoWriter, check_output, video_format
 
 
 def _captured(traj: Trajectory, ann: Annotations) -> bool:
@@ -81,6 +81,8 @@ def render_video(traj: Trajectory, out: str | Path, *, model: mujoco.MjModel | N
     Returns
     -------
     dict with path, frames, width, height, fps, video_s, wall_s and fps_wall (frames per wall second).
+    ValueError past :data:`~quadsim.render.timing.MAX_FRAMES` frames; :class:`OutputError` when ``out``
+    cannot be written (checked before rendering, and after encoding), leaving any old file untouched.
     """
     kind = video_format(out)
     dw, dh, dfps = DEFAULTS[kind]
@@ -88,14 +90,17 @@ def render_video(traj: Trajectory, out: str | Path, *, model: mujoco.MjModel | N
     if kind == ".mp4" and (width % 2 or height % 2):
         raise ValueError(f"{width}x{height}: H.264 in yuv420p needs an even width and height")
     ann = annotations or Annotations()
+    if len(traj) == 0:
+        raise ValueError("trajectory has no rows")
+    # The cheap refusals first, before the scene is compiled or a GL context made: too many frames,
+    # an output that cannot be written.
+    times = frame_times(float(traj.t[0]), float(traj.t[-1]), fps, speed, hold_s)
+    check_output(out)
     if model is None or index is None:
         from quadsim.model import build_model
 
         model, index = build_model()
-    if len(traj) == 0:
-        raise ValueError("trajectory has no rows")
     t_wall = time.perf_counter()
-    times = frame_times(float(traj.t[0]), float(traj.t[-1]), fps, speed, hold_s)
     states = sample_states(traj, times)
     n_regular = len(times) - int(round(hold_s * fps))
     captured = _captured(traj, ann)

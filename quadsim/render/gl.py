@@ -12,7 +12,10 @@ on this 2-core machine at 640x480: 16 ms without, 35 ms with).
 from __future__ import annotations
 
 import copy
+import ctypes.util
+import importlib
 import math
+import warnings
 from typing import Any
 
 import mujoco
@@ -24,25 +27,63 @@ from quadsim.render.overlays import Geoms
 
 
 def gl_context(width: int, height: int) -> Any:
-    """Make and bind an offscreen OpenGL context of the backend ``MUJOCO_GL`` names (EGL by default)."""
+    """Make and bind an offscreen OpenGL context of the backend ``MUJOCO_GL`` names (EGL by default).
+
+    Raises :class:`RenderUnavailable`, one line naming ``MUJOCO_GL``'s value, what failed and what to
+    do: for EGL, the Mesa packages to install; for a backend the user chose, EGL instead (and whether
+    it is installed here).
+    """
     be = _gl.backend()
+    module = _gl.BACKENDS.get(be)
+    if module is None:
+        raise RenderUnavailable(f"MUJOCO_GL={be!r}: quadsim renders with {_gl.SUPPORTED}", hint=False)
+    chosen = be != "egl"  # the user picked another backend: advise EGL rather than its packages
+
+    def fail(what: str) -> RenderUnavailable:
+        if chosen:
+            return RenderUnavailable(f"MUJOCO_GL={be}: {what}; {_gl.use_egl_advice()}", hint=False)
+        return RenderUnavailable(f"MUJOCO_GL={be}: {what}")
+
+    if module == "mujoco.osmesa" and ctypes.util.find_library("OSMesa") is None:
+        raise fail("cannot create an OpenGL context: OSMesa (libOSMesa.so) is not installed")
     try:
-        if be == "egl":
-            from mujoco.egl import GLContext
-        elif be == "osmesa":
-            from mujoco.osmesa import GLContext
-        elif be in ("glfw", "glx", "enable", "enabled", "on", "true", "1"):
-            from mujoco.glfw import GLContext
-        else:
-            raise RenderUnavailable(f"MUJOCO_GL={be!r}: quadsim renders with egl (default), osmesa or glfw",
-                                    hint=False)
-        ctx = GLContext(width, height)
-        ctx.make_current()
-    except RenderUnavailable:
-        raise
-    except Exception as e:  # noqa: BLE001 - any failure here means "no context": say what to install
-        raise RenderUnavailable(f"cannot create an OpenGL context with MUJOCO_GL={be} ({one_line(e)})") from None
+        GLContext = importlib.import_module(module).GLContext
+    except Exception as e:  # noqa: BLE001 - the backend's Python side is missing or refuses this setup
+        raise fail(f"cannot load {module} ({one_line(e)})") from None
+    # A context whose constructor fails halfway has no _context, and its __del__ then prints a
+    # traceback at exit: give it one before the constructor runs.
+    ctx = GLContext.__new__(GLContext)
+    ctx._context = None
+    with warnings.catch_warnings(record=True) as caught:  # GLFW reports its errors as warnings
+        warnings.simplefilter("always")
+        try:
+            ctx.__init__(width, height)
+            made = bool(ctx._context)
+            if made:
+                ctx.make_current()
+        except Exception as e:  # noqa: BLE001 - any failure here means "no context"
+            _free(ctx)
+            raise fail(f"cannot create an OpenGL context ({one_line(e)})") from None
+    if not made:  # GLFW returns no window rather than raising; its first warning says why
+        why = _glfw_reason(caught[0].message) if caught else "no reason given"
+        raise fail(f"cannot create an OpenGL context: GLFW opened no window ({why})")
     return ctx
+
+
+def _glfw_reason(message: Warning | str) -> str:
+    """GLFW's text from one of its warnings: ``(65550) b'X11: The DISPLAY ...'`` -> ``X11: The DISPLAY ...``."""
+    text = str(message)
+    for q in ("b'", 'b"'):
+        if q in text:
+            return text.split(q, 1)[1].rstrip("'\"")
+    return text
+
+
+def _free(ctx: Any) -> None:
+    try:
+        ctx.free()
+    except Exception:  # noqa: BLE001 - freeing a half-made context must not hide why it failed
+        pass
 
 
 class Renderer:
@@ -91,8 +132,10 @@ class Renderer:
             mujoco.mjr_setBuffer(int(mujoco.mjtFramebuffer.mjFB_OFFSCREEN), self._con)
         except Exception as e:  # noqa: BLE001
             self.close()
-            raise RenderUnavailable(f"an OpenGL context was made, but MuJoCo cannot render with it "
-                                    f"({one_line(e)})") from None
+            be = _gl.backend()
+            raise RenderUnavailable(f"MUJOCO_GL={be}: an OpenGL context was made, but MuJoCo cannot render "
+                                    f"with it ({one_line(e)})" + ("" if be == "egl" else f"; {_gl.use_egl_advice()}"),
+                                    hint=be == "egl") from None
         self.scene = mujoco.MjvScene(m, maxgeom=m.ngeom + max_user_geoms)
         self.scene.flags[int(mujoco.mjtRndFlag.mjRND_SHADOW)] = 0
         self.scene.flags[int(mujoco.mjtRndFlag.mjRND_REFLECTION)] = 0

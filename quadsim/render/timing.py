@@ -12,6 +12,35 @@ import numpy as np
 
 from quadsim.log import Trajectory
 
+# Frames one video may have: 55 min at 30 fps, about an hour of rendering at 640x480 on llvmpipe.
+# A bound checked before any work, so that a typo (--speed 1e-5, --fps 999999) is an error, not a hang.
+MAX_FRAMES = 100_000
+# Simulated seconds per video second that make sense: below 1e-3 at 30 fps, frames are 33 us apart, far
+# closer than the log's rows (one per control period, 1 ms by default); above 1e3 a long run is a blink.
+SPEED_RANGE = (1e-3, 1e3)
+
+
+def frame_counts(t0: float, t1: float, fps: float, speed: float = 1.0, hold_s: float = 1.0) -> tuple[int, int]:
+    """How many frames :func:`frame_times` gives, computed without making them.
+
+    Parameters are :func:`frame_times`'. ValueError names the first parameter that is not finite and
+    positive (``hold_s`` may be 0), or a time span that is not finite and increasing.
+
+    Returns
+    -------
+    (moving, held): ``floor((t1 - t0) fps / speed) + 1`` frames that follow the log, then
+    ``round(hold_s fps)`` frames held at ``t1``. Not capped: compare the sum with :data:`MAX_FRAMES`.
+    """
+    for name, v in (("fps", fps), ("speed", speed)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r}: must be a finite number > 0")
+    if not (math.isfinite(hold_s) and hold_s >= 0):
+        raise ValueError(f"hold_s = {hold_s!r}: must be a finite number >= 0")
+    if not (math.isfinite(t0) and math.isfinite(t1) and t1 >= t0):
+        raise ValueError(f"trajectory time span [{t0!r}, {t1!r}]: must be finite and increasing")
+    moving = (t1 - t0) / (speed / fps) + 1e-9  # a float: may be far beyond any int array's size
+    return int(math.floor(moving)) + 1, int(round(hold_s * fps))
+
 
 def frame_times(t0: float, t1: float, fps: float, speed: float = 1.0, hold_s: float = 1.0) -> np.ndarray:
     """Simulated time of each video frame.
@@ -26,19 +55,14 @@ def frame_times(t0: float, t1: float, fps: float, speed: float = 1.0, hold_s: fl
     Returns
     -------
     (F,) array, s: ``t0 + k speed / fps`` for every such time up to ``t1``, then ``round(hold_s fps)``
-    frames at ``t1``.
+    frames at ``t1``. ValueError, before allocating, when F would exceed :data:`MAX_FRAMES`.
     """
-    for name, v in (("fps", fps), ("speed", speed)):
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} = {v!r}: must be a finite number > 0")
-    if not (math.isfinite(hold_s) and hold_s >= 0):
-        raise ValueError(f"hold_s = {hold_s!r}: must be a finite number >= 0")
-    if not (math.isfinite(t0) and math.isfinite(t1) and t1 >= t0):
-        raise ValueError(f"trajectory time span [{t0!r}, {t1!r}]: must be finite and increasing")
-    step = speed / fps
-    n = int(math.floor((t1 - t0) / step + 1e-9)) + 1
-    times = t0 + step * np.arange(n)
-    return np.concatenate([times, np.full(int(round(hold_s * fps)), float(t1))])
+    n, held = frame_counts(t0, t1, fps, speed, hold_s)
+    if n + held > MAX_FRAMES:
+        raise ValueError(f"{n + held} frames ({t1 - t0:g} s of log at fps = {fps:g}, speed = {speed:g}, "
+                         f"hold_s = {hold_s:g}): the limit is {MAX_FRAMES} frames")
+    times = t0 + (speed / fps) * np.arange(n)
+    return np.concatenate([times, np.full(held, float(t1))])
 
 
 @dataclass(frozen=True, slots=True)
