@@ -83,8 +83,8 @@ def test_frame_times_refuses_past_the_limit_without_making_the_frames():
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["--speed", "1e-5"], "--speed 1e-05: must be between 0.001 and 1000"),
-    (["--speed", "1e4"], "--speed 10000: must be between 0.001 and 1000"),
+    (["--speed", "1e-5"], "--speed 1e-05: must be between 0.001 and 1e+06"),
+    (["--speed", "1e7"], "--speed 1e+07: must be between 0.001 and 1e+06"),
     (["--fps", "999999"], "--fps 999999: must be between 1 and 240 for MP4"),
     (["--fps", "60", "-o", "v.gif"], "--fps 60: must be between 1 and 50 for GIF"),
     # 4 s at 30 fps and 0.001 s per video s: 4 * 30 / 0.001 + 1 moving frames and 30 held
@@ -359,3 +359,37 @@ def test_road_note_only_for_a_replayed_log_from_another_config():
     np.testing.assert_array_equal(track, foreign.pos_T)
     track, note = R.platform_track(pp, foreign, False)
     assert note == "" and np.array_equal(track, foreign.pos_T)
+
+
+def test_a_context_that_fails_halfway_leaves_no_exit_traceback(monkeypatch):
+    """mujoco.osmesa's GLContext sets _context only on success, and its __del__ reads it: without care
+    a failed constructor prints 'Exception ignored in: GLContext.__del__' (a traceback) at exit."""
+    import gc
+    import types
+
+    import quadsim.render.gl as gl
+
+    class HalfMade:  # the shape of mujoco.osmesa.GLContext
+        def __init__(self, w, h):
+            raise RuntimeError("OSMesaCreateContextExt failed")
+
+        def free(self):
+            if self._context:  # AttributeError when __init__ failed before assigning it
+                pass
+
+        def __del__(self):
+            self.free()
+
+    real_import = gl.importlib.import_module
+    monkeypatch.setattr(gl.importlib, "import_module",
+                        lambda name: types.SimpleNamespace(GLContext=HalfMade) if name == "mujoco.osmesa"
+                        else real_import(name))
+    monkeypatch.setattr(gl.ctypes.util, "find_library", lambda name: f"lib{name}.so")
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    unraisable = []
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
+    with pytest.raises(R.RenderUnavailable, match=r"MUJOCO_GL=osmesa: cannot create an OpenGL context "
+                                                  r"\(RuntimeError: OSMesaCreateContextExt failed\)"):
+        gl.gl_context(64, 48)
+    gc.collect()
+    assert unraisable == []

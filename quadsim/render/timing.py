@@ -15,9 +15,9 @@ from quadsim.log import Trajectory
 # Frames one video may have: 55 min at 30 fps, about an hour of rendering at 640x480 on llvmpipe.
 # A bound checked before any work, so that a typo (--speed 1e-5, --fps 999999) is an error, not a hang.
 MAX_FRAMES = 100_000
-# Simulated seconds per video second that make sense: below 1e-3 at 30 fps, frames are 33 us apart, far
-# closer than the log's rows (one per control period, 1 ms by default); above 1e3 a long run is a blink.
-SPEED_RANGE = (1e-3, 1e3)
+# Simulated seconds per video second: below 1e-3 at 30 fps, frames are 33 us apart, far closer than the
+# log's rows (one per control period, 1 ms by default). The top is the bound the CLI always had.
+SPEED_RANGE = (1e-3, 1e6)
 
 
 def frame_counts(t0: float, t1: float, fps: float, speed: float = 1.0, hold_s: float = 1.0) -> tuple[int, int]:

@@ -117,6 +117,7 @@ class VideoWriter:
         self._q: queue.Queue[np.ndarray | None] = queue.Queue(maxsize=queue_size)
         self._error: BaseException | None = None
         self._closed = True  # until the constructor has finished: nothing for close() or __del__ to do
+        self._committed = False  # the file is at path
         self._proc: subprocess.Popen | None = None
         self._tail: collections.deque[str] = collections.deque(maxlen=8)  # ffmpeg's last stderr lines
         self._out = atomic.atomic_path(self.path)  # the temporary beside the target, renamed by close()
@@ -236,7 +237,7 @@ class VideoWriter:
     def close(self, *, discard: bool = False) -> Path | None:
         """Finish the file; returns its path (None when discarded). Raises :class:`OutputError`."""
         if self._closed:
-            return None if discard else self.path
+            return self.path if self._committed and not discard else None
         if discard:
             self._abort()
             return None
@@ -260,6 +261,7 @@ class VideoWriter:
                 out.__exit__(None, None, None)  # fsync, rename onto the target, fsync the directory
             except OSError as e:
                 raise _os_error(self.path, "cannot write the video", e) from None
+            self._committed = True
         except BaseException:  # a failure, or Ctrl-C while ffmpeg finishes: leave nothing behind
             self._abort()
             raise
