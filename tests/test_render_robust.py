@@ -26,8 +26,9 @@ from quadsim import render as R
 from quadsim.log import save_csv
 
 OLD = b"an older, good video"
-# ``quadsim ...`` in a fresh interpreter (``python -m quadsim.cli`` would make a second quadsim.cli module)
-QUADSIM = [sys.executable, "-c", "import sys; from quadsim.cli import main; sys.exit(main(sys.argv[1:]))"]
+# ``quadsim ...`` in a fresh interpreter, as the console script runs it: main() reads sys.argv itself
+# (``python -m quadsim.cli`` would make a second quadsim.cli module, with its own UserError)
+QUADSIM = [sys.executable, "-c", "import sys; from quadsim.cli import main; sys.exit(main())"]
 
 
 @pytest.fixture(scope="module")
@@ -281,8 +282,10 @@ def test_sigint_to_the_cli_exits_130_and_leaves_nothing(csv4, tmp_path):
     assert err == "quadsim render: interrupted\n" and out == ""
     assert target.read_bytes() == OLD
     assert os.listdir(tmp_path) == [target.name]
-    # the render itself stops within 0.5 s (test above); the process also tears the interpreter down
-    assert took < 2.0, f"exited {took:.2f} s after SIGINT"
+    # The render itself stops within 0.5 s (test above). The process then tears the interpreter down:
+    # 0.2-0.6 s here, 1.5 s seen on a loaded machine; a CLI that os._exit()s once the finally blocks
+    # ran exits in 0.05 s. This bound only catches a render that does not stop.
+    assert took < 3.0, f"exited {took:.2f} s after SIGINT"
 
 
 # ------------------------------------------------------------------------------------- GL backends
