@@ -23,13 +23,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config_args(p)
     p.add_argument("-o", "--output", required=True, metavar="OUT.mp4|OUT.gif",
                    help="MP4 (H.264, yuv420p: plays in browsers) or GIF (for READMEs)")
-    p.add_argument("--width", type=int, metavar="PX", help="frame width (default 640 for MP4, 480 for GIF)")
-    p.add_argument("--height", type=int, metavar="PX", help="frame height (default 480 for MP4, 360 for GIF)")
-    p.add_argument("--fps", type=float, help="video frames per second (default 30 for MP4, 15 for GIF)")
+    p.add_argument("--width", type=int, metavar="PX", help="frame width, 16-8192 (default 640 for MP4, 480 for GIF)")
+    p.add_argument("--height", type=int, metavar="PX", help="frame height, 16-8192 (default 480 for MP4, 360 for GIF)")
+    p.add_argument("--fps", type=float,
+                   help="video frames per second: 1-240 for MP4, 1-50 for GIF (default 30 for MP4, 15 for GIF)")
     p.add_argument("--camera", choices=CAMERAS, default="chase",
                    help="chase and platform follow both vehicles; side and top are fixed (default chase)")
     p.add_argument("--speed", type=float, default=1.0,
-                   help="simulated seconds per video second; 0.25 is 4x slow motion (default 1)")
+                   help="simulated seconds per video second, 0.001-1e6; 0.25 is 4x slow motion (default 1); "
+                        "a video has at most 100,000 frames")
     p.add_argument("--hold", type=float, default=1.0, metavar="S",
                    help="video seconds to hold the final frame, the capture moment (default 1)")
     p.add_argument("--msaa", type=int, default=0, choices=(0, 2, 4, 8),
