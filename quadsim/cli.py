@@ -14,7 +14,7 @@ import sys
 
 from quadsim.config import ConfigError
 
-COMMANDS = ("run", "table2", "crosscheck", "render", "plot", "sweep", "export", "config")
+COMMANDS = ("run", "table2", "crosscheck", "render", "plot", "sweep", "export", "config", "view")
 
 
 class UserError(Exception):

@@ -475,6 +475,20 @@ def simplify(path: np.ndarray, tol_m: float = 0.03, n_max: int = TRAIL_POINTS) -
         tol *= 2.0
 
 
+def add_geoms(scn: mujoco.MjvScene, geoms: Geoms) -> int:
+    """Append user geoms to a scene (as many as it has room for); returns how many were added."""
+    k = min(len(geoms), scn.maxgeom - scn.ngeom)
+    n0, sg, init = scn.ngeom, scn.geoms, mujoco.mjv_initGeom
+    ty, sz, ps, mt, cl, em = geoms.type, geoms.size, geoms.pos, geoms.mat, geoms.rgba, geoms.emission
+    for j in range(k):
+        g = sg[n0 + j]
+        init(g, int(ty[j]), sz[j], ps[j], mt[j], cl[j])
+        if em[j]:
+            g.emission = float(em[j])
+    scn.ngeom = n0 + k
+    return k
+
+
 class _Trail:
     """A vehicle's past path: static segments between decimated rows, plus the last partial one."""
 
@@ -621,17 +635,8 @@ class Renderer:
         scn = self.scene
         mujoco.mjv_updateScene(self.model, self.data, self.option, None, cam,
                                int(mujoco.mjtCatBit.mjCAT_ALL), scn)
-        if geoms is not None and len(geoms):
-            room = scn.maxgeom - scn.ngeom
-            k = min(len(geoms), room)
-            n0, sg, init = scn.ngeom, scn.geoms, mujoco.mjv_initGeom
-            ty, sz, ps, mt, cl, em = geoms.type, geoms.size, geoms.pos, geoms.mat, geoms.rgba, geoms.emission
-            for j in range(k):
-                g = sg[n0 + j]
-                init(g, int(ty[j]), sz[j], ps[j], mt[j], cl[j])
-                if em[j]:
-                    g.emission = float(em[j])
-            scn.ngeom = n0 + k
+        if geoms is not None:
+            add_geoms(scn, geoms)
         self._ctx.make_current()
         mujoco.mjr_render(self.rect, scn, self._con)
         if hud is not None:
