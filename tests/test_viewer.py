@@ -66,7 +66,9 @@ def test_unopenable_display_exits_2_naming_it() -> None:
     r = _view(["--set", "sim.t_max_s=1"], _env(DISPLAY=":4097"))  # no X server listens there
     assert r.returncode == 2
     [line] = r.stderr.splitlines()
-    assert line.startswith("quadsim view: error: no display: GLFW cannot open ':4097'") and "Traceback" not in line
+    # (where the GLFW library itself cannot load, e.g. no libX11, the line says so instead)
+    assert line.startswith(("quadsim view: error: no display: GLFW cannot open ':4097'",
+                            "quadsim view: error: no display: GLFW cannot be loaded"))
 
 
 @pytest.mark.parametrize("bad", [["--speed", "0"], ["--max-wall-s", "-1"], ["--set", "sim.t_max_s=-1"]])

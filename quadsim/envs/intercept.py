@@ -1,0 +1,379 @@
+"""``quadsim/Intercept-v0``: fly the quadrotor to the moving platform with velocity commands.
+
+The agent replaces the guidance law. Each step holds its action, a velocity command (world frame,
+m/s), for ``decision_dt_s`` (default 0.02 s, i.e. 20 control periods of 1 ms), and quadsim's own inner
+loops fly it: the kernel's velocity loop (Eqs. 39-42), attitude loop (Eqs. 43-46) and rotor allocation
+(Eqs. 13-16) on the MuJoCo engine, with the config's disturbances, limits and readings
+(:mod:`quadsim.envs._external`). Everything else is the engagement of ``quadsim run``: point C starts at
+rest at the origin, the platform drives ``platform.path``, the run ends on capture (``sim.capture_m``),
+at ``sim.t_max_s`` or on divergence.
+
+Observation, shape (13,), float64 (:data:`OBS_NAMES`)
+    ``[T - C (3) m, v_T - v_C (3) m/s, q = (w, x, y, z) (4), (p, q, r) (3) rad/s]``: the platform's
+    position and velocity relative to the vehicle (world frame), the vehicle's attitude (unit
+    quaternion, body to world) and its body rates. Bounds: the relative position within
+    ``sim.divergence_m`` plus the platform's largest distance from the origin over the run (the kernel
+    ends the run before the vehicle gets farther), the relative velocity within ``speed_bound_mps`` plus
+    the platform's speed, the quaternion in [-1, 1], the rates within ``rate_bound_radps``. A vehicle
+    faster than ``speed_bound_mps`` or turning faster than ``rate_bound_radps`` ends the run as
+    ``diverged`` (the environment's rule, so that every observation lies in its box).
+
+Action, shape (3,), float64
+    The velocity command (world frame, m/s) in ``[-control.vel_limit_mps, control.vel_limit_mps]`` per
+    component (the kernel's command limit, Sec. 8); values outside are clipped.
+
+Reward (per step)
+    ``(d_prev - d)`` (m, the miss distance |T - C| closed during the step)
+    ``- effort_weight * (|a| / v_lim)^2 * decision_dt_s`` (a small control-effort term, per second)
+    ``+ capture_bonus`` on capture, ``- failure_penalty`` when the run diverges (or ends in any other
+    failure status). Defaults: 100, 100, 0.1.
+
+Episode end
+    ``terminated`` on capture or divergence; ``truncated`` at ``sim.t_max_s`` (status ``timeout``). The
+    end is decided by the kernel's own rule (:func:`quadsim.kernel._observe`) at the next decision time
+    and recorded as the kernel records it, so a run's final record (``info["record"]``, the keys of
+    ``quadsim run --json``) is the one ``quadsim run`` would give for the same commands. ``info`` also
+    has ``status``, ``t_s`` (simulated time, s) and ``miss_m``.
+
+Seeding
+    ``reset(seed=s)`` seeds the run's disturbance stream exactly as ``sim.seed = s`` does for ``quadsim
+    run`` (:func:`quadsim.disturbance.generator`), so the same seed gives the same bits. Later resets
+    without a seed draw the next run seed from ``np_random`` (seeded by ``s``); the very first reset
+    without a seed uses the config's ``sim.seed``. Nothing else is random: with disturbances off every
+    episode is the same.
+
+Vectorised: :class:`InterceptVecEnv` steps N runs at once on the engine's ``mujoco.batch.Batch``
+(``gymnasium.make_vec("quadsim/Intercept-v0", num_envs=N, vectorization_mode="vector_entry_point")``),
+with next-step autoreset; sub-environment i seeded ``s + i`` is the single environment seeded ``s + i``,
+bit for bit.
+
+``LandOnDeck-v0`` waits for the touchdown mode ("Touchdown on the moving deck"): the engine cannot yet
+end a run on the deck. To watch an engagement, ``quadsim view``; this environment has no render mode.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numba import njit
+
+from quadsim import config as config_mod
+from quadsim import control as ctl
+from quadsim import driver, engine, kernel, loop, scenario, schema
+from quadsim.config import Config
+from quadsim.envs import _external as ext
+from quadsim.layout import LIMITS, I, P, S
+from quadsim.schema import ST, Status
+
+OBS_NAMES = ("dx", "dy", "dz", "dvx", "dvy", "dvz", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r")
+NOBS = len(OBS_NAMES)
+FAILURES = tuple(s for s in Status if s > Status.RUNNING and s not in (Status.CAPTURED, Status.TIMEOUT))
+
+
+@njit(cache=True)
+def _observe_rows(P_, S_, qpos, qvel, I_, ptab, obs, miss):  # noqa: N803
+    """Observations (N, NOBS) and miss distances (N,) of every run at its next decision time t = K dt, and
+    the end of the RUNNING runs that this decision would end, recorded in S as the kernel records it."""
+    qa, va = I_[I.QPOS], I_[I.QVEL]
+    for i in range(P_.shape[0]):
+        p = P_[i]
+        k = int(S_[i, S.K])
+        t = k * p[P.DT]
+        if p[P.LIMITS] == LIMITS.state:  # what the kernel's decision does first (idempotent)
+            ctl.state_limits_s(qvel, i, va, p[P.VLIM], p[P.RLIM])
+        x, y, z = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
+        qw, qx, qy, qz = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
+        qn = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        vx, vy, vz = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
+        wp, wq, wr = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
+        xt, yt, zt, vtx, vty, vtz, _yaw = kernel._platform(p, k, t, ptab, i)
+        rx, ry, rz = xt - x, yt - y, zt - z
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if S_[i, S.STATUS] == ST.RUNNING:
+            if k >= p[P.KMAX]:
+                S_[i, S.STATUS] = ST.TIMEOUT
+            else:
+                s = S_[i].copy()
+                status, _speed = kernel._observe(p, s, t, x, y, z, vx, vy, vz, wp, wq, wr, qn, d)
+                if status != ST.RUNNING:
+                    S_[i, :] = s
+                    S_[i, S.STATUS] = status
+                    S_[i, S.TFINAL] = t
+                    S_[i, S.MISS] = d
+        u = 1.0 / qn if qn > 0.0 else 0.0
+        o = obs[i]
+        o[0], o[1], o[2], o[3], o[4], o[5] = rx, ry, rz, vtx - vx, vty - vy, vtz - vz
+        o[6], o[7], o[8] = vx, vy, vz
+        o[9], o[10], o[11], o[12] = qw * u, qx * u, qy * u, qz * u
+        o[13], o[14], o[15] = wp, wq, wr
+        miss[i] = d
+
+
+def _config(cfg: Config | Mapping[str, Any] | None) -> Config:
+    if cfg is None:
+        return Config()
+    if isinstance(cfg, Config):
+        return cfg
+    return config_mod.build(dict(cfg))
+
+
+def _periods(decision_dt_s: float, control_dt_s: float) -> int:
+    n = round(decision_dt_s / control_dt_s)
+    if not (math.isfinite(decision_dt_s) and n >= 1 and abs(decision_dt_s - n * control_dt_s) <= 1e-9 * n):
+        raise ValueError(f"decision_dt_s = {decision_dt_s!r}: must be a positive multiple of sim.control_dt_s = "
+                         f"{control_dt_s!r}")
+    return int(n)
+
+
+def next_seed(rng: np.random.Generator) -> int:
+    """The run seed of the next unseeded reset, drawn from the environment's np_random."""
+    return int(rng.integers(0, 2**63 - 1))
+
+
+class _Runs:
+    """N engagements of one config on one backend, advanced a decision (``repeat`` periods) at a time."""
+
+    def __init__(self, cfg: Config, n: int, batch: bool, decision_dt_s: float, speed_bound_mps: float,
+                 rate_bound_radps: float, nthread: int = 0) -> None:
+        self.cfg, self.n = cfg, int(n)
+        m, idx = engine.model_for(cfg.quad, cfg.sim)
+        nsub = cfg.sim.n_substeps
+        self.backend = ext.BatchEngine(m, idx, n, nsub, nthread) if batch else ext.SingleEngine(m, idx, nsub)
+        self.repeat = _periods(decision_dt_s, cfg.sim.control_dt_s)
+        self.ring = driver.DisturbanceRing(n, max(driver.CHUNK, 2 * self.repeat + 4))
+        prow = np.zeros(ext.NP_EXT)
+        prow[: kernel.NP] = kernel.pack(cfg)
+        self.runs = loop.Runs(P=np.tile(prow, (n, 1)), S=kernel.initial_state(n), dist=self.ring.buf)
+        self.obs, self.miss = np.zeros((n, NOBS)), np.zeros(n)
+        self.wall0 = np.zeros(n)
+        # the observation box (module docstring)
+        t = np.arange(kernel.log_rows_needed(cfg)) * cfg.sim.control_dt_s
+        reach = float(np.linalg.norm(scenario.platform_state(t, cfg.platform)[0], axis=1).max())
+        r, v = cfg.sim.divergence_m + reach, speed_bound_mps + cfg.platform.speed_mps
+        self.high = np.array([r] * 3 + [v] * 3 + [speed_bound_mps] * 3 + [1.0] * 4 + [rate_bound_radps] * 3)
+        self.speed_bound, self.rate_bound = float(speed_bound_mps), float(rate_bound_radps)
+
+    def status(self) -> np.ndarray:
+        return self.runs.S[:, S.STATUS].astype(int)
+
+    def reset(self, slots: Sequence[int], seeds: Sequence[int]) -> None:
+        """Start new runs in slots with these disturbance seeds (``sim.seed``)."""
+        rows = np.asarray(slots, dtype=np.int64)
+        for slot, seed in zip(rows.tolist(), seeds, strict=True):
+            self.ring.load(slot, dataclasses.replace(self.cfg, sim=dataclasses.replace(self.cfg.sim, seed=int(seed))))
+        self.backend.reset(rows)
+        self.runs.S[rows] = kernel.initial_state(len(rows))
+        self.runs.P[rows, ext.CMD:] = 0.0
+        self.wall0[rows] = time.perf_counter()
+        self.observe()
+
+    def step(self, actions: np.ndarray) -> None:
+        """Hold each RUNNING run's command ``actions`` (N, 3) m/s for one decision, then observe."""
+        St = self.runs.S
+        self.runs.P[:, ext.CMD:] = actions
+        running = St[:, S.STATUS] == Status.RUNNING
+        if running.any():
+            k = St[:, S.K].astype(np.int64)
+            for slot in np.flatnonzero(running & (self.ring.covered - k <= self.repeat + 2)).tolist():
+                self.ring.top_up(slot, int(k[slot]))
+            loop.advance(self.backend, self.runs, self.repeat)
+            for slot in np.flatnonzero(running).tolist():  # a MuJoCo warning: diverged (loop.finish's rule)
+                if St[slot, S.STATUS] == Status.RUNNING and self.backend.warned(slot):
+                    self._end(slot, Status.DIVERGED)
+        self.observe()
+
+    def observe(self) -> None:
+        St = self.runs.S
+        _observe_rows(self.runs.P, St, self.backend.qpos, self.backend.qvel, self.backend.I, self.runs.ptab,
+                      self.obs, self.miss)
+        o = self.obs
+        bad = (~np.isfinite(o).all(axis=1) | (np.abs(o[:, 6:9]) > self.speed_bound).any(axis=1)
+               | (np.abs(o[:, 13:16]) > self.rate_bound).any(axis=1))
+        for slot in np.flatnonzero(bad & (St[:, S.STATUS] == Status.RUNNING)).tolist():
+            self._end(slot, Status.DIVERGED)
+        np.clip(np.nan_to_num(o, nan=0.0, posinf=np.inf, neginf=-np.inf), -self.high, self.high, out=o)
+
+    def _end(self, slot: int, status: Status) -> None:
+        s = self.runs.S[slot]
+        s[S.STATUS], s[S.TFINAL], s[S.MISS] = status, s[S.K] * self.cfg.sim.control_dt_s, self.miss[slot]
+
+    def record(self, slot: int) -> dict[str, Any]:
+        """The run's record (the keys of ``quadsim run --json``)."""
+        s = loop.finish(self.backend, self.runs, slot)
+        return schema.record_from_state(s, loop.sim_steps(s, self.cfg.sim.n_substeps),
+                                        time.perf_counter() - self.wall0[slot])
+
+    def info(self, slot: int) -> dict[str, Any]:
+        s = self.runs.S[slot]
+        t = float(s[S.TFINAL]) if math.isfinite(s[S.TFINAL]) else float(s[S.K] * self.cfg.sim.control_dt_s)
+        out: dict[str, Any] = {"status": Status(int(s[S.STATUS])).label, "t_s": t, "miss_m": float(self.miss[slot])}
+        if s[S.STATUS] != Status.RUNNING:
+            out["record"] = self.record(slot)
+        return out
+
+
+class _Reward:
+    """The reward of the module docstring, over rows."""
+
+    def __init__(self, capture_bonus: float, failure_penalty: float, effort_weight: float, vlim: float,
+                 decision_dt_s: float) -> None:
+        self.bonus, self.penalty, self.w = float(capture_bonus), float(failure_penalty), float(effort_weight)
+        self.vlim, self.dt = float(vlim), float(decision_dt_s)
+
+    def __call__(self, d_prev: np.ndarray, d: np.ndarray, a: np.ndarray, status: np.ndarray) -> np.ndarray:
+        r = (d_prev - d) - self.w * (np.sum(a * a, axis=1) / self.vlim**2) * self.dt
+        r = r + np.where(status == Status.CAPTURED, self.bonus, 0.0)
+        return r - np.where(np.isin(status, FAILURES), self.penalty, 0.0)
+
+
+def _spaces(runs: _Runs, vlim: float) -> tuple[spaces.Box, spaces.Box]:
+    obs = spaces.Box(-runs.high, runs.high, (NOBS,), np.float64)
+    act = spaces.Box(-vlim, vlim, (3,), np.float64)
+    return obs, act
+
+
+class InterceptEnv(gym.Env):
+    """One engagement flown by velocity commands through quadsim's inner loops (module docstring).
+
+    Parameters
+    ----------
+    cfg : a :class:`quadsim.config.Config`, a mapping of dotted overrides (``{"platform.speed_kmh":
+        10}``) or None for the defaults.
+    decision_dt_s : s, how long each action is held; a multiple of ``sim.control_dt_s``.
+    capture_bonus, failure_penalty, effort_weight : the reward's terms.
+    speed_bound_mps, rate_bound_radps : beyond these the run ends ``diverged`` (the observation box).
+    render_mode : None only (``quadsim view`` shows an engagement live).
+
+    Examples
+    --------
+    >>> import gymnasium, quadsim.envs
+    >>> env = gymnasium.make("quadsim/Intercept-v0", cfg={"platform.path": "line", "platform.speed_kmh": 10})
+    >>> obs, info = env.reset(seed=0)
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(self, cfg: Config | Mapping[str, Any] | None = None, *, decision_dt_s: float = 0.02,
+                 capture_bonus: float = 100.0, failure_penalty: float = 100.0, effort_weight: float = 0.1,
+                 speed_bound_mps: float = 100.0, rate_bound_radps: float = 100.0,
+                 render_mode: str | None = None) -> None:
+        if render_mode is not None:
+            raise ValueError(f"render_mode = {render_mode!r}: InterceptEnv has none (use quadsim view)")
+        self.cfg = _config(cfg)
+        self._runs = _Runs(self.cfg, 1, False, decision_dt_s, speed_bound_mps, rate_bound_radps)
+        vlim = self.cfg.control.vel_limit_mps
+        self.observation_space, self.action_space = _spaces(self._runs, vlim)
+        self._reward = _Reward(capture_bonus, failure_penalty, effort_weight, vlim, decision_dt_s)
+        self._seeded = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is None and not self._seeded:
+            seed = self.cfg.sim.seed
+        super().reset(seed=seed)
+        self._seeded = True
+        self._runs.reset([0], [seed if seed is not None else next_seed(self.np_random)])
+        return self._runs.obs[0].copy(), self._runs.info(0)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(1, 3), self.action_space.low, self.action_space.high)
+        d_prev = self._runs.miss.copy()
+        was_running = self._runs.status() == Status.RUNNING
+        self._runs.step(a)
+        st = self._runs.status()
+        r = self._reward(d_prev, self._runs.miss, np.where(was_running[:, None], a, 0.0),
+                         np.where(was_running, st, Status.RUNNING))
+        return (self._runs.obs[0].copy(), float(r[0]), bool(st[0] != Status.RUNNING and st[0] != Status.TIMEOUT),
+                bool(st[0] == Status.TIMEOUT), self._runs.info(0))
+
+
+class InterceptVecEnv(VectorEnv):
+    """N engagements of one config stepped together on ``mujoco.batch.Batch`` (next-step autoreset).
+
+    Parameters as :class:`InterceptEnv`, plus ``num_envs`` and ``nthread`` (the Batch's threads, 0: all
+    CPUs). ``reset(seed=s)`` seeds sub-environment i with ``s + i`` (a list gives each its own); without a
+    seed the first reset uses ``sim.seed + i``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, cfg: Config | Mapping[str, Any] | None = None, *, decision_dt_s: float = 0.02,
+                 capture_bonus: float = 100.0, failure_penalty: float = 100.0, effort_weight: float = 0.1,
+                 speed_bound_mps: float = 100.0, rate_bound_radps: float = 100.0, nthread: int = 0,
+                 render_mode: str | None = None) -> None:
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs = {num_envs!r}: must be an integer >= 1")
+        if render_mode is not None:
+            raise ValueError(f"render_mode = {render_mode!r}: InterceptVecEnv has none (use quadsim view)")
+        self.cfg = _config(cfg)
+        self.num_envs = num_envs
+        self._runs = _Runs(self.cfg, num_envs, True, decision_dt_s, speed_bound_mps, rate_bound_radps, nthread)
+        vlim = self.cfg.control.vel_limit_mps
+        self.single_observation_space, self.single_action_space = _spaces(self._runs, vlim)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._reward = _Reward(capture_bonus, failure_penalty, effort_weight, vlim, decision_dt_s)
+        self._rngs: list[np.random.Generator | None] = [None] * num_envs
+        self._autoreset = np.zeros(num_envs, dtype=bool)
+
+    def _seed_rows(self, rows: Sequence[int], seeds: Sequence[int | None]) -> list[int]:
+        out = []
+        for i, s in zip(rows, seeds, strict=True):
+            if s is None and self._rngs[i] is None:
+                s = self.cfg.sim.seed + i
+            if s is not None:
+                self._rngs[i] = seeding.np_random(int(s))[0]
+                out.append(int(s))
+            else:
+                out.append(next_seed(self._rngs[i]))
+        return out
+
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        seeds = [None] * n if seed is None else [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"seed: {len(seeds)} seeds for {n} environments")
+        super().reset(seed=seeds[0])
+        self._runs.reset(range(n), self._seed_rows(range(n), seeds))
+        self._autoreset[:] = False
+        infos: dict[str, Any] = {}
+        for i in range(n):
+            infos = self._add_info(infos, self._runs.info(i), i)
+        return self._runs.obs.copy(), infos
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(n, 3), self.single_action_space.low,
+                    self.single_action_space.high)
+        d_prev = self._runs.miss.copy()
+        was_running = self._runs.status() == Status.RUNNING
+        resetting = np.flatnonzero(self._autoreset)
+        self._runs.step(a)
+        st = self._runs.status()
+        r = self._reward(d_prev, self._runs.miss, np.where(was_running[:, None], a, 0.0),
+                         np.where(was_running, st, Status.RUNNING))
+        terminated = (st != Status.RUNNING) & (st != Status.TIMEOUT)
+        truncated = st == Status.TIMEOUT
+        if len(resetting):  # next-step autoreset: these ended last step; they start again, reward 0
+            self._runs.reset(resetting, self._seed_rows(resetting.tolist(), [None] * len(resetting)))
+            r[resetting], terminated[resetting], truncated[resetting] = 0.0, False, False
+        infos: dict[str, Any] = {}
+        for i in range(n):
+            infos = self._add_info(infos, self._runs.info(i), i)
+        self._autoreset = terminated | truncated
+        return self._runs.obs.copy(), r, terminated, truncated, infos
+
+
+__all__ = ["FAILURES", "NOBS", "OBS_NAMES", "InterceptEnv", "InterceptVecEnv", "next_seed"]
