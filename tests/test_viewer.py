@@ -119,3 +119,18 @@ def test_ctrl_c_closes_the_viewer_cleanly(display: str) -> None:
     assert "Traceback" not in err
     rec = json.loads(out)
     assert rec["closed_by"] == "interrupt" and rec["status"] == "running" and 0.0 < rec["t_s"] < 30.0
+
+
+def test_keys_pause_and_change_the_speed() -> None:
+    from quadsim.viewer import KEY_EQUAL, KEY_MINUS, KEY_SPACE, _Keys
+
+    keys = _Keys(1.0, paused=False)
+    keys(KEY_SPACE)
+    assert keys.read() == (1.0, True)
+    keys(KEY_SPACE)
+    keys(KEY_EQUAL)
+    keys(KEY_EQUAL)
+    keys(KEY_MINUS)
+    assert keys.read() == (2.0, False)
+    keys(ord("A"))  # other keys are MuJoCo's (its own shortcuts), not ours
+    assert keys.read() == (2.0, False)
