@@ -109,8 +109,9 @@ class SingleEngine:
         self.I = kernel.model_indices(idx)
         self.nsub = int(nsub)
 
-    def reset(self) -> None:
-        """A fresh MjData state (the model's defaults) with Sec. 8's start: point C at rest at the origin."""
+    def reset(self, slots: object = None) -> None:
+        """A fresh MjData state (the model's defaults) with Sec. 8's start: point C at rest at the origin
+        (``slots`` is accepted for the Batch's signature: there is one)."""
         mujoco.mj_resetData(self.m, self.d)
         qpos, qvel = initial_qpos_qvel(self.m, self.idx)
         self.d.qpos[:] = qpos

@@ -30,13 +30,25 @@ from quadsim.render.camera import CAMERAS, CameraTrack, camera_track, project
 from quadsim.render.compose import render_log, render_run, render_video
 from quadsim.render.errors import OutputError, RenderUnavailable
 from quadsim.render.gl import Renderer, egl_status
-from quadsim.render.overlays import Annotations, Geoms, decimate, lines, road, simplify, spheres
+from quadsim.render.overlays import (
+    QUAD_TRAIL_RGBA,
+    TRAIL_POINTS,
+    Annotations,
+    Geoms,
+    add_geoms,
+    decimate,
+    lines,
+    road,
+    simplify,
+    spheres,
+)
 from quadsim.render.timing import MAX_FRAMES, SPEED_RANGE, FrameStates, frame_counts, frame_times, sample_states
 from quadsim.render.video import DEFAULTS, FORMATS, FPS_RANGE, SIZE_RANGE, VideoWriter, check_output, video_format
 
 __all__ = ["Annotations", "CAMERAS", "CameraTrack", "DEFAULTS", "EGL_PACKAGES", "FORMATS", "FPS_RANGE", "FrameStates",
            "MAX_FRAMES", "OutputError", "SIZE_RANGE", "SPEED_RANGE", "check_output", "frame_counts",
-           "Geoms", "RenderUnavailable", "Renderer", "VideoWriter", "annotations_for", "bench_render",
+           "Geoms", "QUAD_TRAIL_RGBA", "TRAIL_POINTS", "add_geoms",
+           "RenderUnavailable", "Renderer", "VideoWriter", "annotations_for", "bench_render",
            "camera_track", "decimate", "egl_status", "frame_times", "install_hint", "law_label", "lines",
            "platform_track", "project", "render_log", "render_run", "render_video", "road",
            "sample_states", "simplify", "spheres", "synthetic_trajectory", "video_format"]

@@ -23,7 +23,7 @@ import numpy as np
 
 from quadsim import _gl
 from quadsim.render.errors import RenderUnavailable, one_line
-from quadsim.render.overlays import Geoms
+from quadsim.render.overlays import Geoms, add_geoms
 
 
 def gl_context(width: int, height: int) -> Any:
@@ -184,17 +184,8 @@ class Renderer:
         scn = self.scene
         mujoco.mjv_updateScene(self.model, self.data, self.option, None, cam,
                                int(mujoco.mjtCatBit.mjCAT_ALL), scn)
-        if geoms is not None and len(geoms):
-            room = scn.maxgeom - scn.ngeom
-            k = min(len(geoms), room)
-            n0, sg, init = scn.ngeom, scn.geoms, mujoco.mjv_initGeom
-            ty, sz, ps, mt, cl, em = geoms.type, geoms.size, geoms.pos, geoms.mat, geoms.rgba, geoms.emission
-            for j in range(k):
-                g = sg[n0 + j]
-                init(g, int(ty[j]), sz[j], ps[j], mt[j], cl[j])
-                if em[j]:
-                    g.emission = float(em[j])
-            scn.ngeom = n0 + k
+        if geoms is not None:
+            add_geoms(scn, geoms)
         self._ctx.make_current()
         mujoco.mjr_render(self.rect, scn, self._con)
         if hud is not None:

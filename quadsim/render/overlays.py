@@ -83,6 +83,22 @@ def _frames_along(d: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z], axis=2).reshape(-1, 9)
 
 
+def add_geoms(scn: mujoco.MjvScene, geoms: Geoms) -> int:
+    """Append user geoms to a scene (as many as it has room for); returns how many were added.
+
+    The offscreen renderer and the live viewer (quadsim.viewer) both draw their overlays with it."""
+    k = min(len(geoms), scn.maxgeom - scn.ngeom)
+    n0, sg, init = scn.ngeom, scn.geoms, mujoco.mjv_initGeom
+    ty, sz, ps, mt, cl, em = geoms.type, geoms.size, geoms.pos, geoms.mat, geoms.rgba, geoms.emission
+    for j in range(k):
+        g = sg[n0 + j]
+        init(g, int(ty[j]), sz[j], ps[j], mt[j], cl[j])
+        if em[j]:
+            g.emission = float(em[j])
+    scn.ngeom = n0 + k
+    return k
+
+
 def lines(a: np.ndarray, b: np.ndarray, rgba: Sequence[float], width_px: float) -> Geoms:
     """Line segments from a (K, 3) to b (K, 3), ``width_px`` pixels wide (mjGEOM_LINE)."""
     a, b = np.asarray(a, float).reshape(-1, 3), np.asarray(b, float).reshape(-1, 3)
