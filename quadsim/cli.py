@@ -11,45 +11,21 @@ import argparse
 import importlib
 import os
 import sys
+import threading
 
-from quadsim.config import ConfigError
+from quadsim.commands._common import add_config_args, load_trajectory
+from quadsim.errors import ConfigError, StoreLocked, Terminated, UserError
 
 COMMANDS = ("run", "table2", "crosscheck", "render", "plot", "sweep", "export", "config")
-
-
-class UserError(Exception):
-    """A user's mistake outside the config (a missing file, a bad option); exit 2."""
+__all__ = ["COMMANDS", "ConfigError", "UserError", "add_config_args", "load_trajectory", "main", "make_parser"]
+# Options whose values are paths the user named: an OSError on one of them is the user's mistake.
+_PATH_OPTIONS = ("config", "trajectory", "output", "store", "spec", "outdir", "from_csv", "plot", "from_store")
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # type: ignore[override]  # noqa: ANN201
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
-
-
-
-
-def load_trajectory(path: str):  # noqa: ANN201 - quadsim.log.Trajectory
-    """A trajectory CSV named on the command line; UserError (exit 2) when missing or not one."""
-    from quadsim.log import load_csv
-
-    try:
-        traj = load_csv(path)
-    except FileNotFoundError:
-        raise UserError(f"--from {path!r}: no such file") from None
-    except ValueError as e:
-        raise UserError(f"--from {path!r}: {e}") from None
-    if len(traj) == 0:
-        raise UserError(f"--from {path!r}: the trajectory has no rows")
-    return traj
-
-
-def add_config_args(p: argparse.ArgumentParser) -> None:
-    """The --config/--preset/--set options shared by every command that builds a Config."""
-    p.add_argument("--config", metavar="FILE.toml", help="TOML file of config values")
-    p.add_argument("--preset", metavar="NAME", help="coherent (default) | paper-literal | paper-best-fit")
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one key; the value is read as TOML (30, true, [5000, 0, 2], \"text\")")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -68,26 +44,87 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _user_paths(args: argparse.Namespace) -> list[str]:
+    out = []
+    for name in _PATH_OPTIONS:
+        v = getattr(args, name, None)
+        for item in (v if isinstance(v, list | tuple) else [v]):
+            if isinstance(item, str) and item not in ("", "-"):
+                out.append(item)
+    return out
+
+
+def _on_user_path(e: OSError, paths: list[str]) -> str | None:
+    """The user's path an OSError is about (the path itself or a file inside a named folder), or None."""
+    for name in (e.filename, e.filename2):
+        if not name:
+            continue
+        full = os.path.abspath(os.fsdecode(name))
+        for p in paths:
+            ap = os.path.abspath(p)
+            if full == ap or full.startswith(ap.rstrip(os.sep) + os.sep):
+                return os.fsdecode(name)
+    return None
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated(signum)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; the exit status (module docstring).
+
+    SIGTERM raises :class:`quadsim.errors.Terminated` (exit 143) as SIGINT raises KeyboardInterrupt
+    (exit 130): both unwind through the command's ``finally`` blocks, so a sweep commits the runs
+    that finished, an atomic output leaves no temporary, and pool workers are stopped.
+    """
+    import signal
+
     parser = make_parser()
     args = parser.parse_args(argv)
+    old_term = None
+    if threading.current_thread() is threading.main_thread():
+        old_term = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         rc = args.func(args)
     except (ConfigError, UserError) as e:
-        sys.stderr.write(f"quadsim {args.command}: error: {e}\n")
+        sys.stderr.write(f"quadsim {args.command}: error: {_one_line(e)}\n")
         return 2
+    except StoreLocked as e:  # docs/sweeps.md: a second writer exits 1 ("database is locked")
+        sys.stderr.write(f"quadsim {args.command}: error: {_one_line(e)}\n")
+        return 1
     except KeyboardInterrupt:
         sys.stderr.write(f"quadsim {args.command}: interrupted\n")
         return 130
+    except Terminated:
+        sys.stderr.write(f"quadsim {args.command}: terminated\n")
+        return 143
     except BrokenPipeError:
         return 0
+    except OSError as e:
+        path = _on_user_path(e, _user_paths(args))
+        if path is None:
+            return _internal(args, e)
+        sys.stderr.write(f"quadsim {args.command}: error: {path}: {e.strerror or _one_line(e)}\n")
+        return 2
     except Exception as e:  # noqa: BLE001 - an internal failure: one line, traceback on request
-        if os.environ.get("QUADSIM_DEBUG"):
-            raise
-        sys.stderr.write(f"quadsim {args.command}: internal error: {type(e).__name__}: {e} "
-                         f"(set QUADSIM_DEBUG=1 for the traceback)\n")
-        return 1
+        return _internal(args, e)
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     return int(rc or 0)
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split())
+
+
+def _internal(args: argparse.Namespace, e: Exception) -> int:
+    if os.environ.get("QUADSIM_DEBUG"):
+        raise e
+    sys.stderr.write(f"quadsim {args.command}: internal error: {type(e).__name__}: {_one_line(e)} "
+                     f"(set QUADSIM_DEBUG=1 for the traceback)\n")
+    return 1
 
 
 if __name__ == "__main__":

@@ -19,6 +19,8 @@ from typing import Any
 
 import tomli_w
 
+from quadsim.errors import ConfigError
+from quadsim.inputs import check_input
 from quadsim.params import (
     ControlParams,
     DisturbanceParams,
@@ -27,6 +29,10 @@ from quadsim.params import (
     QuadParams,
     SimParams,
 )
+from quadsim.presets import preset_overrides
+
+__all__ = ["KEYS", "SECTIONS", "Config", "ConfigError", "build", "check_key", "flatten", "load_toml", "parse_set",
+           "parse_value", "read_toml", "replace", "resolve", "to_dict", "to_flat", "to_toml"]
 
 SECTIONS: dict[str, type] = {
     "quad": QuadParams,
@@ -36,10 +42,6 @@ SECTIONS: dict[str, type] = {
     "control": ControlParams,
     "disturbance": DisturbanceParams,
 }
-
-
-class ConfigError(ValueError):
-    """A user's mistake in a config key or value; str() is one line for stderr."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -147,26 +149,44 @@ def parse_set(item: str) -> tuple[str, Any]:
 
 
 def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested TOML tables -> dotted keys."""
+    """Nested TOML tables -> dotted keys.
+
+    A setting spelled twice (``"quad.jz" = 0.1`` beside ``[quad] jz = 0.2``: TOML sees two keys) is a
+    ConfigError naming both spellings, not a silent choice of one.
+    """
     out: dict[str, Any] = {}
-    for k, v in tree.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(flatten(v, key + "."))
-        else:
-            out[key] = v
+    spelled: dict[str, str] = {}
+    for key, value, how in _leaves(tree, prefix):
+        if key in out:
+            raise ConfigError(f"{key}: given twice, as {spelled[key]} and as {how}; give it once")
+        out[key] = value
+        spelled[key] = how
     return out
 
 
+def _leaves(tree: dict[str, Any], prefix: str, table: str = "") -> list[tuple[str, Any, str]]:
+    """(dotted key, value, how the TOML spelled it) for every leaf of nested tables."""
+    leaves = []
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        how = f"[{table}] {k!r}" if table else repr(k)
+        if isinstance(v, dict):
+            leaves.extend(_leaves(v, key + ".", f"{table}.{k}" if table else k))
+        else:
+            leaves.append((key, v, how))
+    return leaves
+
+
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
-    """A TOML file's tables; ConfigError naming ``what`` and the path when missing or malformed."""
-    p = Path(path)
+    """A TOML file's tables; ConfigError naming ``what`` and the path when missing, not a regular
+    file (a folder, ``/dev/zero``), too large or malformed."""
+    p = check_input(path, what)
     try:
         return tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{what} {str(p)!r}: no such file") from None
+    except OSError as e:
+        raise ConfigError(f"{what} {str(p)!r}: {e.strerror or e}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise ConfigError(f"{what} {str(p)!r}: not valid TOML ({e})") from None
+        raise ConfigError(f"{what} {str(p)!r}: not valid TOML ({' '.join(str(e).split())})") from None
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
@@ -211,8 +231,6 @@ def _check_cross(cfg: Config) -> None:
 def resolve(config_file: str | None = None, preset: str | None = None,
             sets: list[str] | None = None, base: dict[str, Any] | None = None) -> Config:
     """Defaults < base < --config < --preset < --set (the CLI's order)."""
-    from quadsim.presets import preset_overrides
-
     layered: dict[str, Any] = dict(base or {})
     if config_file:
         layered.update(load_toml(config_file))

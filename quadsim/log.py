@@ -76,11 +76,17 @@ class Trajectory:
 
 
 def save_csv(traj: Trajectory, path: str | Path) -> None:
-    """Write the trajectory CSV (header + one row per control step); round-trips to 17 digits."""
+    """Write the trajectory CSV (header + one row per control step); round-trips to 17 digits.
+
+    Written atomically (:func:`quadsim.atomic.atomic_write`): a failure (a full disk, an interrupt)
+    leaves an older file at ``path`` as it was and no temporary. Missing parent folders are made.
+    """
+    from quadsim.atomic import atomic_write
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = traj.table()
-    with path.open("w", newline="") as f:
+    with atomic_write(path, newline="") as f:
         w = csv.writer(f)
         w.writerow(CSV_COLUMNS)
         for row in data:

@@ -16,6 +16,8 @@ ACTUATOR_MODES = ("ideal", "physical")
 GYRO_MODES = ("coherent", "paper", "off")
 YAW_DAMPING_READINGS = ("defs", "eq9")
 INTEGRATORS = ("euler", "implicitfast", "rk4")
+ROTOR_PERP_INERTIA = 6e-4  # kg m^2, each rotor about its diameters (ours; the value of quadsim.model's)
+SEED_MAX = 2**63 - 1  # sim.seed is stored as SQLite's signed 64-bit INTEGER (and seeds PCG64)
 
 
 def _positive(owner: str, **values: float) -> None:
@@ -72,6 +74,30 @@ class QuadParams:
         if 4 * self.rotor_mass_kg >= self.mass_kg:
             raise ValueError(f"quad.rotor_mass_kg = {self.rotor_mass_kg!r}: four rotors must weigh less "
                              f"than quad.mass_kg = {self.mass_kg!r}")
+        self._check_hub()
+
+    @property
+    def hub_inertia(self) -> tuple[float, float, float]:
+        """The hub body's principal inertias about C, kg m^2: J less the four rotors' diameter inertia
+        and m_r L^2 (parallel axes; two rotors lie off each of x and y, four off z). The MJCF body is
+        built from these (quadsim.model.hub_inertia); J_v is not taken out of z (the rotors spin freely)."""
+        mr, arm, ip = self.rotor_mass_kg, self.arm_m, ROTOR_PERP_INERTIA
+        return (self.jx - 4 * ip - 2 * mr * arm * arm, self.jy - 4 * ip - 2 * mr * arm * arm,
+                self.jz - 4 * mr * arm * arm)
+
+    def _check_hub(self) -> None:
+        """The hub must be a rigid body: each principal inertia > 0 and at most the sum of the other two
+        (the triangle inequality), as the MJCF compiler and quadsim.model.hub_inertia require."""
+        hub = self.hub_inertia
+        shown = ", ".join(f"{v:.4g}" for v in hub)
+        why = (f"the hub without the rotors (quad.rotor_mass_kg = {self.rotor_mass_kg!r} at quad.arm_m = "
+               f"{self.arm_m!r}) would have principal inertias ({shown}) kg m^2")
+        for name, v in zip(("jx", "jy", "jz"), hub, strict=True):
+            if v <= 0:
+                raise ValueError(f"quad.{name} = {getattr(self, name)!r}: too small: {why}; each must be > 0")
+        if max(hub) > sum(hub) - max(hub):
+            raise ValueError(f"quad.jx, quad.jy, quad.jz = ({self.jx!r}, {self.jy!r}, {self.jz!r}): not a rigid "
+                             f"body's inertia: {why}; each must be at most the sum of the other two")
 
     @property
     def rot_damping(self) -> tuple[float, float, float]:
@@ -176,8 +202,8 @@ class SimParams:
         _positive("sim", dt_s=self.dt_s, control_dt_s=self.control_dt_s, t_max_s=self.t_max_s,
                   capture_m=self.capture_m, divergence_m=self.divergence_m)
         _choice("sim", "integrator", self.integrator, INTEGRATORS)
-        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
-            raise ValueError(f"sim.seed = {self.seed!r}: must be an integer >= 0")
+        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and 0 <= self.seed <= SEED_MAX):
+            raise ValueError(f"sim.seed = {self.seed!r}: must be an integer from 0 to 2^63 - 1 = {SEED_MAX}")
         n_substeps(self)
 
     @property

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from quadsim.config import ConfigError
+from quadsim.errors import ConfigError
 
 PRESETS: dict[str, dict[str, Any]] = {
     "coherent": {},

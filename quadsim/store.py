@@ -13,23 +13,38 @@ NOTHING``); any other bad row fails its whole chunk.
 
 A store holds runs of one backend (recorded in its ``meta`` table): the engine and the analytic
 model give close but not identical numbers, and a run id names a config, not a backend.
+
+A store identifies itself: SQLite's ``application_id`` is :data:`APPLICATION_ID` ("QSIM") and
+``meta.schema_version`` is :data:`SCHEMA_VERSION`. Any other SQLite file (tables of its own, or
+another application id) is refused with one line and left as it was; a quadsim store made before
+the id existed (exactly the ``meta`` and ``runs`` tables) is adopted. The one writer holds an
+exclusive ``flock`` on the file while it is open (SQLite's own locks are ``fcntl`` byte ranges and do
+not interact with it), so a second sweep into the same store stops at once with
+:class:`~quadsim.errors.StoreLocked` (exit 1, "database is locked") instead of running everything again.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import functools
 import hashlib
 import json
+import os
 import sqlite3
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from quadsim.config import ConfigError
+from quadsim.errors import ConfigError, StoreLocked
 
 METRICS = ("t_final_s", "miss_m", "min_miss_m", "max_speed_mps", "max_rate_radps", "omega_min_radps",
            "omega_max_radps", "energy_j", "control_steps", "sim_steps", "wall_s")
 _INT_METRICS = ("control_steps", "sim_steps")
+
+APPLICATION_ID = 0x5153494D  # "QSIM" in PRAGMA application_id
+SCHEMA_VERSION = 1
+_TABLES = {"meta", "runs"}
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -91,22 +106,78 @@ class Store:
 
     def __init__(self, path: str | Path, readonly: bool = False) -> None:
         self.path = Path(path)
+        self._lock_fd: int | None = None
+        name = str(self.path)
+        if self.path.is_dir():
+            raise ConfigError(f"store {name!r}: is a directory, not a results file")
         if readonly and not self.path.exists():
-            raise ConfigError(f"store {str(self.path)!r}: no such file")
+            raise ConfigError(f"store {name!r}: no such file")
         try:
             if readonly:
                 self.conn = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True)
+                self._check_identity()
             else:
-                self.conn = sqlite3.connect(self.path)
+                # one writer, several threads: the sweep's commit timer writes from its own thread,
+                # always under the sweep's lock (quadsim.sweep._Committer)
+                self.conn = sqlite3.connect(self.path, check_same_thread=False)
+                self._lock()
+                self._check_identity()
                 self.conn.execute("PRAGMA journal_mode=WAL")
                 self.conn.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL survives a process crash
                 self.conn.executescript(_SCHEMA)
+                with self.conn:
+                    self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                    self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
+                                      (json.dumps(SCHEMA_VERSION),))
             self.conn.execute("SELECT count(*) FROM runs").fetchone()
+        except sqlite3.OperationalError as e:
+            self.close()
+            if "locked" in str(e):
+                raise StoreLocked(f"store {name!r}: database is locked (another sweep is writing it)") from None
+            raise ConfigError(f"store {name!r}: cannot be opened ({e})") from None
         except sqlite3.DatabaseError as e:
-            raise ConfigError(f"store {str(self.path)!r}: not a quadsim results store ({e})") from None
+            self.close()
+            raise ConfigError(f"store {name!r}: not a quadsim results store ({e})") from None
+        except BaseException:
+            self.close()
+            raise
+
+    def _lock(self) -> None:
+        """Take the writer's exclusive lock on the file, or StoreLocked when another process holds it."""
+        fd = os.open(self.path, os.O_RDONLY | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise StoreLocked(f"store {str(self.path)!r}: database is locked (another sweep is writing it)") from None
+        self._lock_fd = fd
+
+    def _check_identity(self) -> None:
+        """ConfigError unless the file is empty, a quadsim store, or a quadsim store from before the id."""
+        app = self.conn.execute("PRAGMA application_id").fetchone()[0]
+        tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if app == APPLICATION_ID or (app == 0 and tables in (set(), _TABLES)):
+            if app == APPLICATION_ID and "meta" in tables:
+                row = self.conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+                have = None if row is None else json.loads(row[0])
+                if have is not None and have > SCHEMA_VERSION:
+                    raise ConfigError(f"store {str(self.path)!r}: schema version {have}, newer than this quadsim's "
+                                      f"{SCHEMA_VERSION}; use a newer quadsim or another --store")
+            if not tables and self._lock_fd is None:  # a reader: nothing there to read
+                raise ConfigError(f"store {str(self.path)!r}: an empty file, not a quadsim results store")
+            return
+        what = f"application id {app:#x}" if app else "tables " + ", ".join(sorted(tables))
+        raise ConfigError(f"store {str(self.path)!r}: not a quadsim results store (an SQLite file with {what}); "
+                          f"it is left as it is, give another --store")
 
     def close(self) -> None:
-        self.conn.close()
+        conn = getattr(self, "conn", None)
+        if conn is not None:
+            conn.close()
+        if self._lock_fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._lock_fd)  # closing the descriptor drops the flock
+            self._lock_fd = None
 
     def __enter__(self) -> Store:
         return self
@@ -184,8 +255,14 @@ class Store:
                 if want is not None and r["run_id"] not in want:
                     continue
                 d = dict(r)
-                d["config"] = json.loads(d.pop("config_json"))
-                d["grid"] = json.loads(d.pop("grid_json"))
+                try:
+                    d["config"] = json.loads(d.pop("config_json"))
+                    d["grid"] = json.loads(d.pop("grid_json"))
+                    if not (isinstance(d["config"], dict) and isinstance(d["grid"], dict)):
+                        raise ValueError("not a JSON object")
+                except (TypeError, ValueError) as e:
+                    raise ConfigError(f"store {str(self.path)!r}: run {d['run_id']!r} is damaged (its config or "
+                                      f"grid is not valid JSON: {e})") from None
                 out.append(d)
             return out
         finally:
@@ -207,4 +284,11 @@ def load_run_config(store_path: str | Path, run: str) -> dict[str, Any]:
     if len(rows) > 1:
         raise ConfigError(f"run id {run!r}: ambiguous in store {str(store_path)!r} "
                           f"({', '.join(r[0] for r in rows[:4])}, ...)")
-    return dict(json.loads(rows[0][1]))
+    try:
+        flat = json.loads(rows[0][1])
+        if not isinstance(flat, dict):
+            raise ValueError("not a JSON object")
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"run id {rows[0][0]!r}: its stored config in {str(store_path)!r} is damaged "
+                          f"(not valid JSON: {e})") from None
+    return flat

@@ -28,14 +28,16 @@ import itertools
 import json
 import logging
 import math
+import os
+import signal
 import sys
+import threading
 import time
+import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from quadsim import config
 from quadsim.batch import BACKENDS, run_many
@@ -43,8 +45,6 @@ from quadsim.config import ConfigError
 from quadsim.store import Store, run_id, versions
 
 SPEC_KEYS = ("base", "grid", "seeds")
-EXPORT_METRICS = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j", "miss_m", "max_rate_radps",
-                  "omega_min_radps", "omega_max_radps", "control_steps", "sim_steps")
 DEFAULT_CHUNK = 256  # runs per transaction (in-process) and at most per task (pool, Dask)
 
 
@@ -123,30 +123,38 @@ def _show(v: Any) -> str:
     return json.dumps(v, default=str)
 
 
+def count_runs(spec: Spec) -> tuple[int, int]:
+    """(runs, grid points) of a spec by arithmetic: the product of the grid's list lengths, times
+    ``seeds``; nothing is built (``--dry-run`` of a grid of millions answers at once). Duplicates
+    (two spellings of one config) are counted here and kept once by :func:`expand`."""
+    points = math.prod(len(v) for v in spec.grid.values())
+    return points * (spec.seeds or 1), points
+
+
 def expand(spec: Spec) -> list[Run]:
     """Every run of the spec, built and validated, in order (grid points in the cross product's
-    order, seeds innermost); duplicates (the same resolved config twice) are kept once."""
-    try:
-        base_cfg = config.build(spec.base)
-    except ConfigError as e:
-        raise ConfigError(f"[base] {e}") from None
-    del base_cfg
-    for key, values in spec.grid.items():  # each value alone first, so an error names its key
-        for v in values:
-            try:
-                config.build({**spec.base, key: v})
-            except ConfigError as e:
-                raise ConfigError(f"[grid] {e}") from None
+    order, seeds innermost); duplicates (the same resolved config twice) are kept once.
+
+    Each grid point is validated as a whole, with the base (a value is valid or not only beside the
+    others: ``sim.control_dt_s`` must be a multiple of ``sim.dt_s``); a mistake is a ConfigError
+    naming the point. The spec's size and every run's work are bounded first
+    (:mod:`quadsim.limits`).
+    """
+    from quadsim.limits import check_run_bounds, check_sweep_size
+
+    check_sweep_size(count_runs(spec)[0])  # also keeps seeds - 1 far below 2^63
     keys = list(spec.grid)
     seeds = range(spec.seeds) if spec.seeds is not None else [None]
     runs: list[Run] = []
     seen: set[str] = set()
     for combo in itertools.product(*(spec.grid[k] for k in keys)):
         point = dict(zip(keys, combo, strict=True))
+        where = f"grid point {_show(point)}" if keys else "[base]"
         try:
             cfg = config.build({**spec.base, **point})
+            check_run_bounds(cfg, logging=False, whole_stream=False)  # batched runs: no log, a ring
         except ConfigError as e:
-            raise ConfigError(f"grid point {_show(point)}: {e}") from None
+            raise ConfigError(f"{where}: {e}") from None
         for seed in seeds:
             c = cfg if seed is None else replace(cfg, sim=replace(cfg.sim, seed=seed))
             flat = config.to_flat(c)
@@ -160,12 +168,134 @@ def expand(spec: Spec) -> list[Run]:
 
 
 # ---- running ------------------------------------------------------------------------------------
-def run_chunk(flats: Sequence[dict[str, Any]], backend: str, batch: int, nthread: int = 1
+COMMIT_AFTER_S = 1.0  # a finished run waits at most this long (plus one timer tick) for its commit
+_STREAM_EVERY_S = 0.5  # workers send finished records to the writer at least this often
+_STREAM: Any = None  # in a pool worker: the queue's put (set by _pool_worker_init)
+_WATCHDOG: list[int] = []  # the pid a worker's watchdog watches (started once per worker process)
+
+
+def run_chunk(flats: Sequence[dict[str, Any]], backend: str, batch: int, nthread: int = 1,
+              tag: int | None = None, parent_pid: int | None = None, queue_name: str | None = None
               ) -> list[dict[str, Any]]:
     """A task: run these configs through :func:`quadsim.batch.run_many`; the records, in order.
 
-    Runs in pool and Dask workers, which never touch the store."""
-    return run_many(list(flats), backend, batch=max(1, min(int(batch), len(flats))), nthread=nthread)
+    Runs in pool and Dask workers, which never touch the store. With ``tag``, the records of runs
+    that finish are also sent to the writing process as they come (every :data:`_STREAM_EVERY_S`, as
+    ``[(tag, index, record), ...]``), through the pool's queue or the Dask queue ``queue_name``, so
+    that the writer can commit them by time, before the whole task ends. With ``parent_pid``, a
+    watchdog thread ends this worker process when that process (the sweep) is gone."""
+    if parent_pid is not None:
+        _start_watchdog(parent_pid)
+    put = _STREAM
+    if tag is not None and queue_name is not None:
+        from distributed import Queue
+
+        put = Queue(queue_name).put
+    on_result = None
+    if tag is not None and put is not None:
+        pending: list[tuple[int, int, dict[str, Any]]] = []
+        last = [time.monotonic()]
+
+        def on_result(i: int, rec: dict[str, Any]) -> None:
+            pending.append((tag, i, rec))
+            if time.monotonic() - last[0] >= _STREAM_EVERY_S:
+                put(pending[:])
+                pending.clear()
+                last[0] = time.monotonic()
+
+    return run_many(list(flats), backend, batch=max(1, min(int(batch), len(flats))), nthread=nthread,
+                    on_result=on_result)
+
+
+def _start_watchdog(parent_pid: int) -> None:
+    """End this process (``os._exit``) within 0.2 s of the sweep's process ending, even by SIGKILL.
+
+    A pool worker's parent is the forkserver, which exits when the sweep does; a LocalCluster
+    worker's is the sweep itself. Either way the parent pid changes; the sweep's pid is also polled."""
+    if _WATCHDOG:
+        return
+    _WATCHDOG.append(parent_pid)
+    ppid = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.2)
+            try:
+                os.kill(parent_pid, 0)
+                alive = os.getppid() == ppid
+            except ProcessLookupError:
+                alive = False
+            except PermissionError:  # pragma: no cover - a pid reused by another user's process
+                alive = False
+            if not alive:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="quadsim-watchdog", daemon=True).start()
+
+
+def _pool_worker_init(parent_pid: int, queue: Any) -> None:
+    """Pool worker setup: SIGINT is the sweep's to handle (it stops the pool), stream through
+    ``queue``, die with the sweep."""
+    global _STREAM
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _STREAM = queue.put
+    _start_watchdog(parent_pid)
+
+
+class _Committer:
+    """Finished runs buffered and committed in one transaction when ``chunk`` of them wait or the
+    oldest has waited :data:`COMMIT_AFTER_S`; a timer thread commits on time also while no run ends.
+    ``close`` commits what is left: on success, on an error and on SIGINT/SIGTERM alike."""
+
+    def __init__(self, write: Callable[[list[tuple[Run, dict[str, Any]]]], None], chunk: int,
+                 after_s: float = COMMIT_AFTER_S) -> None:
+        self._write = write
+        self._chunk = chunk
+        self._after = after_s
+        self._buf: list[tuple[Run, dict[str, Any]]] = []
+        self._since: float | None = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._tick, name="quadsim-commit", daemon=True)
+        self._thread.start()
+
+    def add(self, rows: Sequence[tuple[Run, dict[str, Any]]]) -> None:
+        if self._error is not None:
+            raise self._error
+        if not rows:
+            return
+        with self._lock:
+            self._buf.extend(rows)
+            if self._since is None:
+                self._since = time.monotonic()
+            full = len(self._buf) >= self._chunk
+        if full:
+            self.flush()
+
+    def flush(self) -> None:
+        with self._lock:
+            rows, self._buf, self._since = self._buf, [], None
+            if rows:
+                self._write(rows)
+
+    def _tick(self) -> None:
+        while not self._stop.wait(0.1):
+            with self._lock:
+                due = self._since is not None and time.monotonic() - self._since >= self._after
+            if due:
+                try:
+                    self.flush()
+                except BaseException as e:  # noqa: BLE001 - re-raised in the sweep's thread by add/close
+                    self._error = e
+                    return
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.flush()
+        if self._error is not None:
+            raise self._error
 
 
 @dataclass(slots=True)
@@ -203,7 +333,7 @@ def run_sweep(runs: Sequence[Run], store_path: str | Path, *, backend: str = "en
               workers: int | None = None, batch: int = 1024, scheduler: str | None = None,
               chunk: int | None = None, progress: bool | None = None,
               on_chunk: Callable[[int], None] | None = None) -> SweepReport:
-    """Run the runs the store does not hold yet, writing each finished chunk in one transaction.
+    """Run the runs the store does not hold yet, committing finished runs by count and by time.
 
     Parameters
     ----------
@@ -215,10 +345,16 @@ def run_sweep(runs: Sequence[Run], store_path: str | Path, *, backend: str = "en
         ``scheduler="local"``.
     batch : slots per batch.
     scheduler : None, ``"local"`` (a new ``dask.distributed.LocalCluster``) or a scheduler address.
-    chunk : runs per transaction and per task (default :data:`DEFAULT_CHUNK`, fewer per task so that
-        every worker gets several).
+    chunk : runs per transaction at most and per task (default :data:`DEFAULT_CHUNK`, fewer per task
+        so that every worker gets several).
     progress : tqdm bar on stderr; None: only when stderr is a terminal.
     on_chunk : called with the number of runs written after each transaction (tests use it).
+
+    Finished runs are committed when ``chunk`` of them wait or the oldest has waited
+    :data:`COMMIT_AFTER_S` (pool and Dask workers stream their records as runs end), so a killed
+    sweep keeps every run that finished more than 2 s before the kill. On SIGINT/SIGTERM
+    (KeyboardInterrupt, :class:`quadsim.errors.Terminated`) the finished runs are committed, the
+    workers stopped, and the exception goes on (the CLI exits 130/143).
     """
     if backend not in BACKENDS:
         raise ConfigError(f"--backend {backend}: must be one of {' | '.join(BACKENDS)}")
@@ -234,42 +370,31 @@ def run_sweep(runs: Sequence[Run], store_path: str | Path, *, backend: str = "en
             report.other_versions = {v: n for v, n in st.versions_of(r.run_id for r in runs).items() if v != mine}
         bar = _progress(len(todo), progress)
 
-        def write(rows: list[tuple[Run, dict[str, Any]]], tick: bool = True) -> None:
+        def write(rows: list[tuple[Run, dict[str, Any]]]) -> None:
             st.write(rows, backend)
             report.ran += len(rows)
             report.errors += sum(rec["status"] == "error" for _, rec in rows)
-            if tick:
-                bar.update(len(rows))
+            bar.update(len(rows))
             if on_chunk is not None:
                 on_chunk(len(rows))
 
+        committer = _Committer(write, chunk or DEFAULT_CHUNK)
         try:
             if todo:
                 if scheduler:
-                    _run_dask(todo, write, backend, batch, scheduler, workers, chunk)
+                    _run_dask(todo, committer, backend, batch, scheduler, workers, chunk)
                 elif workers is not None and workers > 1:
-                    _run_pool(todo, write, backend, batch, workers, chunk)
+                    _run_pool(todo, committer, backend, batch, workers, chunk)
                 else:
-                    _run_local(todo, write, backend, batch, chunk or DEFAULT_CHUNK, bar)
+                    run_many([r.flat for r in todo], backend, batch=batch,
+                             on_result=lambda i, rec: committer.add([(todo[i], rec)]))
         finally:
-            bar.close()
+            try:
+                committer.close()  # what finished is kept, whatever ended the sweep
+            finally:
+                bar.close()
     report.wall_s = time.perf_counter() - t0
     return report
-
-
-def _run_local(todo: list[Run], write: Callable, backend: str, batch: int, chunk: int, bar: Any) -> None:
-    buf: list[tuple[Run, dict[str, Any]]] = []
-
-    def on_result(i: int, rec: dict[str, Any]) -> None:
-        buf.append((todo[i], rec))
-        bar.update(1)
-        if len(buf) >= chunk:
-            write(buf[:], tick=False)
-            buf.clear()
-
-    run_many([r.flat for r in todo], backend, batch=batch, on_result=on_result)
-    if buf:
-        write(buf[:], tick=False)
 
 
 def _task_size(n: int, workers: int, chunk: int | None) -> int:
@@ -278,27 +403,86 @@ def _task_size(n: int, workers: int, chunk: int | None) -> int:
     return max(1, min(DEFAULT_CHUNK, math.ceil(n / (4 * workers))))
 
 
-def _run_pool(todo: list[Run], write: Callable, backend: str, batch: int, workers: int, chunk: int | None) -> None:
+class _Tasks:
+    """The tasks of a pool or Dask sweep and which of their runs the writer has: records come twice
+    (streamed as runs end, then as the task's result) and are committed once."""
+
+    def __init__(self, todo: list[Run], size: int, committer: _Committer) -> None:
+        self.tasks = _chunks(todo, size)
+        self._got: list[set[int]] = [set() for _ in self.tasks]
+        self._committer = committer
+
+    def take(self, items: Sequence[tuple[int, int, dict[str, Any]]]) -> None:
+        rows = []
+        for tag, i, rec in items:
+            if i not in self._got[tag]:
+                self._got[tag].add(i)
+                rows.append((self.tasks[tag][i], rec))
+        self._committer.add(rows)
+
+    def finished(self, tag: int, records: Sequence[dict[str, Any]]) -> None:
+        self.take([(tag, i, rec) for i, rec in enumerate(records)])
+
+
+def _drain(get: Callable[[], list[Any]]) -> list[tuple[int, int, dict[str, Any]]]:
+    out: list[tuple[int, int, dict[str, Any]]] = []
+    for items in get():
+        out.extend(items)
+    return out
+
+
+def _run_pool(todo: list[Run], committer: _Committer, backend: str, batch: int, workers: int,
+              chunk: int | None) -> None:
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    import queue as queue_mod
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-    tasks = _chunks(todo, _task_size(len(todo), workers, chunk))
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method)) as ex:
-        futs = {ex.submit(run_chunk, [r.flat for r in t], backend, batch, 1): t for t in tasks}
-        try:
-            for fut in as_completed(futs):
-                write(list(zip(futs[fut], fut.result(), strict=True)))
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+    ctx = mp.get_context(method)
+    q = ctx.Queue()
+    tasks = _Tasks(todo, _task_size(len(todo), workers, chunk), committer)
+
+    def get_all() -> list[Any]:
+        out = []
+        while True:
+            try:
+                out.append(q.get_nowait())
+            except queue_mod.Empty:
+                return out
+
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init,
+                             initargs=(os.getpid(), q))
+    try:
+        futs = {ex.submit(run_chunk, [r.flat for r in t], backend, batch, 1, tag): tag
+                for tag, t in enumerate(tasks.tasks)}
+        pending = set(futs)
+        while pending:
+            done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+            tasks.take(_drain(get_all))
+            for fut in done:
+                tasks.finished(futs[fut], fut.result())
+    finally:
+        _stop_pool(ex)
+        q.close()
+        q.cancel_join_thread()
 
 
-def _run_dask(todo: list[Run], write: Callable, backend: str, batch: int, scheduler: str,
+def _stop_pool(ex: Any) -> None:
+    """Stop a pool at once: queued tasks cancelled, running workers terminated (a finished sweep's
+    workers are idle; an interrupted one's must not run on, nor make the exit wait for their task)."""
+    procs = list(getattr(ex, "_processes", {}).values())  # ProcessPoolExecutor keeps no public list
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=2.0)
+
+
+def _run_dask(todo: list[Run], committer: _Committer, backend: str, batch: int, scheduler: str,
               workers: int | None, chunk: int | None) -> None:
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster, Queue, wait
     except ImportError:  # pragma: no cover - dask is the "cluster" extra
         raise ConfigError("--scheduler: needs dask[distributed] (pip install 'quadsim[cluster]')") from None
     cluster = None
@@ -315,210 +499,29 @@ def _run_dask(todo: list[Run], write: Callable, backend: str, batch: int, schedu
             raise ConfigError(f"--scheduler {scheduler}: cannot connect ({e})") from None
     try:
         nworkers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
-        tasks = _chunks(todo, _task_size(len(todo), nworkers, chunk))
-        futs = {}
-        for t in tasks:
-            futs[client.submit(run_chunk, [r.flat for r in t], backend, batch, 1, pure=False)] = t
-        for fut in as_completed(list(futs)):
-            write(list(zip(futs[fut], fut.result(), strict=True)))
-            fut.release()
+        tasks = _Tasks(todo, _task_size(len(todo), nworkers, chunk), committer)
+        name = f"quadsim-sweep-{uuid.uuid4().hex}"
+        q = Queue(name, client=client)
+        parent = os.getpid() if cluster is not None else None  # a remote cluster's workers are not ours
+        futs = {client.submit(run_chunk, [r.flat for r in t], backend, batch, 1, tag, parent, name,
+                              pure=False): tag for tag, t in enumerate(tasks.tasks)}
+        pending = set(futs)
+
+        def get_all() -> list[Any]:
+            n = q.qsize()
+            return list(q.get(batch=n)) if n else []
+
+        while pending:
+            try:
+                done = wait(list(pending), timeout=0.2, return_when="FIRST_COMPLETED").done
+            except TimeoutError:  # distributed.wait raises where concurrent.futures.wait returns
+                done = set()
+            tasks.take(_drain(get_all))
+            for fut in done:
+                pending.discard(fut)
+                tasks.finished(futs[fut], fut.result())
+                fut.release()
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-# ---- summaries, plots, export -------------------------------------------------------------------
-def _point_key(grid: dict[str, Any], keys: Sequence[str]) -> str:
-    return json.dumps([grid.get(k) for k in keys])
-
-
-def summarize(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str]) -> list[dict[str, Any]]:
-    """Per grid point of the spec: runs stored, captured, errors, capture rate, and t_F statistics
-    (mean, std, 5/50/95th percentiles) over the captured runs."""
-    with Store(store_path, readonly=True) as st:
-        rows = st.rows(r.run_id for r in runs)
-    by_point: dict[str, list[dict[str, Any]]] = {}
-    order: dict[str, dict[str, Any]] = {}
-    for r in runs:
-        order.setdefault(_point_key(r.grid, keys), r.grid)
-    for row in rows:
-        by_point.setdefault(_point_key(row["grid"], keys), []).append(row)
-    out = []
-    for pk, grid in order.items():
-        rs = by_point.get(pk, [])
-        tf = np.array([r["t_final_s"] for r in rs if r["status"] == "captured"], dtype=float)
-        n = len(rs)
-        stats: dict[str, Any] = {"grid": grid, "runs": n,
-                                 "captured": int(sum(r["status"] == "captured" for r in rs)),
-                                 "timeout": int(sum(r["status"] == "timeout" for r in rs)),
-                                 "diverged": int(sum(r["status"] == "diverged" for r in rs)),
-                                 "errors": int(sum(r["status"] == "error" for r in rs))}
-        stats["capture_rate"] = stats["captured"] / n if n else None
-        if tf.size:
-            p5, p50, p95 = np.percentile(tf, [5, 50, 95])
-            stats.update(t_final_mean_s=float(tf.mean()), t_final_std_s=float(tf.std(ddof=1)) if tf.size > 1 else 0.0,
-                         t_final_min_s=float(tf.min()), t_final_p5_s=float(p5), t_final_p50_s=float(p50),
-                         t_final_p95_s=float(p95), t_final_max_s=float(tf.max()))
-        else:
-            stats.update(dict.fromkeys(("t_final_mean_s", "t_final_std_s", "t_final_min_s", "t_final_p5_s",
-                                        "t_final_p50_s", "t_final_p95_s", "t_final_max_s")))
-        out.append(stats)
-    return out
-
-
-def format_summary(stats: Sequence[dict[str, Any]], keys: Sequence[str]) -> str:
-    """A markdown table of :func:`summarize`."""
-    def f(v: float | None, fmt: str = ".3f") -> str:
-        return "-" if v is None else format(v, fmt)
-
-    head = [*keys, "runs", "captured", "timeout", "diverged", "error", "capture rate", "t_F mean s", "t_F std s",
-            "t_F p5 s", "t_F p50 s", "t_F p95 s"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
-    for s in stats:
-        cells = [_cell(s["grid"].get(k)) for k in keys]
-        cells += [str(s["runs"]), str(s["captured"]), str(s["timeout"]), str(s["diverged"]), str(s["errors"]),
-                  f(s["capture_rate"], ".1%"), f(s["t_final_mean_s"]), f(s["t_final_std_s"]),
-                  f(s["t_final_p5_s"]), f(s["t_final_p50_s"]), f(s["t_final_p95_s"])]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def _cell(v: Any) -> str:
-    """A grid value as a CSV/table cell: strings as they are, numbers as repr, lists and bools as JSON."""
-    if v is None:
-        return ""
-    if isinstance(v, str):
-        return v
-    if isinstance(v, bool | list | tuple):
-        return json.dumps(v)
-    return repr(v)
-
-
-def plot_summary(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str], axis: str,
-                 path: str | Path) -> None:
-    """t_F of the captured runs against one grid axis: each run a dot, the mean +- std a line, one
-    line per combination of the other grid keys. Written with matplotlib's Agg backend."""
-    if axis not in keys:
-        raise ConfigError(f"--axis {axis}: must be one of the spec's grid keys ({', '.join(keys) or 'none'})")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with Store(store_path, readonly=True) as st:
-        rows = st.rows(r.run_id for r in runs)
-    xs = list(dict.fromkeys(_cell(r.grid[axis]) for r in runs))
-    numeric = all(isinstance(r.grid[axis], int | float) and not isinstance(r.grid[axis], bool) for r in runs)
-    others = [k for k in keys if k != axis]
-    series: dict[str, dict[str, list[float]]] = {}
-    for row in rows:
-        if row["status"] != "captured":
-            continue
-        label = ", ".join(f"{k}={_cell(row['grid'].get(k))}" for k in others) or "all"
-        series.setdefault(label, {}).setdefault(_cell(row["grid"][axis]), []).append(row["t_final_s"])
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
-    pos = {x: (float(x) if numeric else i) for i, x in enumerate(xs)}
-    for label, pts in series.items():
-        xv = [x for x in xs if x in pts]
-        for x in xv:
-            ax.plot([pos[x]] * len(pts[x]), pts[x], ".", alpha=0.25, ms=3, color="0.5")
-        mean = [float(np.mean(pts[x])) for x in xv]
-        std = [float(np.std(pts[x])) for x in xv]
-        ax.errorbar([pos[x] for x in xv], mean, yerr=std, marker="o", capsize=3, label=label)
-    if not numeric:
-        ax.set_xticks(range(len(xs)), xs)
-    ax.set_xlabel(axis)
-    ax.set_ylabel("t_F of captured runs, s")
-    ax.set_title(f"engagement time against {axis}")
-    ax.grid(alpha=0.3)
-    if series:
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-
-
-def export_columns(keys: Sequence[str]) -> list[str]:
-    return ["run_id", *keys, "seed", "status", *EXPORT_METRICS, "error"]
-
-
-def export_csv(store_path: str | Path, out: Any) -> int:
-    """Write one CSV row per stored run (spec order): run_id, one column per grid key, seed, status,
-    the metrics (t_final_s, min_miss_m, max_speed_mps, energy_j first), error. Returns the rows."""
-    import csv
-
-    with Store(store_path, readonly=True) as st:
-        keys = st.grid_keys()
-        rows = st.rows()
-    w = csv.writer(out, lineterminator="\n")
-    w.writerow(export_columns(keys))
-    for r in rows:
-        w.writerow([r["run_id"], *[_cell(r["grid"].get(k)) for k in keys], r["seed"], r["status"],
-                    *["" if r[m] is None else repr(r[m]) for m in EXPORT_METRICS], r["error"] or ""])
-    return len(rows)
-
-
-def compare_stores(path_a: str | Path, path_b: str | Path) -> dict[str, Any]:
-    """Run-by-run differences between two stores of the same runs (e.g. the engine and analytic
-    backends on one spec), over the run ids both hold.
-
-    Returns a dict: ``runs`` compared, ``same_status``, ``status_pairs`` {"a->b": count} where they
-    differ, and over the runs captured in both: ``t_final_equal`` (bitwise), ``t_final_abs_diff_s``
-    (max, p99), ``min_miss_abs_diff_m`` (max, median), ``max_speed_rel_diff`` and ``energy_rel_diff``
-    (max, median), and per grid point the capture rates and t_F means of both.
-    """
-    with Store(path_a, readonly=True) as sa, Store(path_b, readonly=True) as sb:
-        ra = {r["run_id"]: r for r in sa.rows()}
-        rb = {r["run_id"]: r for r in sb.rows()}
-        keys = sa.grid_keys()
-    common = [k for k in ra if k in rb]
-    pairs: dict[str, int] = {}
-    both = []
-    for k in common:
-        a, b = ra[k], rb[k]
-        if a["status"] != b["status"]:
-            key = f"{a['status']}->{b['status']}"
-            pairs[key] = pairs.get(key, 0) + 1
-        elif a["status"] == "captured":
-            both.append((a, b))
-
-    def stat(vals: list[float], *qs: str) -> dict[str, float | None]:
-        v = np.abs(np.array(vals, dtype=float))
-        out: dict[str, float | None] = {}
-        for q in qs:
-            out[q] = None if not v.size else float(v.max() if q == "max" else np.median(v) if q == "median"
-                                                    else np.percentile(v, 99))
-        return out
-
-    dtf = [b["t_final_s"] - a["t_final_s"] for a, b in both]
-    points: dict[str, dict[str, Any]] = {}
-    for k in common:
-        a, b = ra[k], rb[k]
-        pk = _point_key(a["grid"], keys)
-        p = points.setdefault(pk, {"grid": a["grid"], "runs": 0, "captured_a": 0, "captured_b": 0, "tf_a": [],
-                                   "tf_b": []})
-        p["runs"] += 1
-        for side, r in (("a", a), ("b", b)):
-            if r["status"] == "captured":
-                p[f"captured_{side}"] += 1
-                p[f"tf_{side}"].append(r["t_final_s"])
-    per_point = []
-    for p in points.values():
-        per_point.append({"grid": p["grid"], "runs": p["runs"],
-                          "capture_rate_a": p["captured_a"] / p["runs"], "capture_rate_b": p["captured_b"] / p["runs"],
-                          "t_final_mean_a_s": float(np.mean(p["tf_a"])) if p["tf_a"] else None,
-                          "t_final_mean_b_s": float(np.mean(p["tf_b"])) if p["tf_b"] else None})
-    return {
-        "runs": len(common),
-        "same_status": len(common) - sum(pairs.values()),
-        "status_pairs": pairs,
-        "captured_both": len(both),
-        "t_final_equal": int(sum(d == 0.0 for d in dtf)),
-        "t_final_within_1_step": int(sum(abs(d) <= 1.0001e-3 for d in dtf)),
-        "t_final_abs_diff_s": stat(dtf, "max", "p99"),
-        "min_miss_abs_diff_m": stat([b["min_miss_m"] - a["min_miss_m"] for a, b in both], "max", "median"),
-        "max_speed_rel_diff": stat([b["max_speed_mps"] / a["max_speed_mps"] - 1 for a, b in both], "max", "median"),
-        "energy_rel_diff": stat([b["energy_j"] / a["energy_j"] - 1 for a, b in both], "max", "median"),
-        "per_point": per_point,
-    }

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from quadsim.sweep import compare_stores
+from quadsim.sweep_report import compare_stores
 
 
 def main() -> int:

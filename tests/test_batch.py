@@ -85,8 +85,8 @@ def test_ring_holds_the_single_run_stream() -> None:
 
 
 def test_failing_run_is_an_error_record_and_the_others_go_on(singles) -> None:
-    # J_z = 0.01 kg m^2 cannot be built (the rotors' own inertia exceeds it): model_for raises
-    cfgs = [MIXED[0], _cfg(quad__jz=0.01), MIXED[1], {"platform.speeed_kmh": 3.0}]
+    # J_z = 0.01 kg m^2 is refused by QuadParams (the rotors' own inertia exceeds it): a dict that does not build
+    cfgs = [MIXED[0], {**SHORT, "quad.jz": 0.01}, MIXED[1], {"platform.speeed_kmh": 3.0}]
     for backend in ("engine", "analytic"):
         out = batch.run_many(cfgs, backend, batch=2)
         assert [r["status"] for r in out][1:] == ["error", singles[1]["status"], "error"]

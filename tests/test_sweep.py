@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from quadsim import cli, config, sim, sweep
+from quadsim import cli, config, sim, sweep, sweep_report
 
 BASE = """
 [base]
@@ -39,7 +39,7 @@ def _write(tmp_path, text: str, name: str = "spec.toml"):
 
 def _export(path) -> str:
     buf = io.StringIO()
-    sweep.export_csv(path, buf)
+    sweep_report.export_csv(path, buf)
     return buf.getvalue()
 
 
@@ -91,7 +91,7 @@ def test_rerun_of_a_finished_sweep_runs_nothing(local) -> None:
 def test_summary_statistics_are_those_of_the_stored_runs(local) -> None:
     spec_path, store, text = local
     spec = sweep.load_spec(spec_path)
-    stats = sweep.summarize(sweep.expand(spec), store, list(spec.grid))
+    stats = sweep_report.summarize(sweep.expand(spec), store, list(spec.grid))
     rows = list(csv.DictReader(io.StringIO(text)))
     assert len(stats) == 4
     for s in stats:
@@ -103,7 +103,7 @@ def test_summary_statistics_are_those_of_the_stored_runs(local) -> None:
         if tf.size:
             np.testing.assert_allclose(s["t_final_mean_s"], tf.mean(), rtol=1e-15)
             np.testing.assert_allclose(s["t_final_p50_s"], np.median(tf), rtol=1e-15)
-    table = sweep.format_summary(stats, list(spec.grid))
+    table = sweep_report.format_summary(stats, list(spec.grid))
     assert table.count("\n") == 6 and "| lhg | 5.0 | 2 |" in table
 
 
@@ -163,12 +163,14 @@ def test_bad_spec_from_the_shell_exits_2(tmp_path) -> None:
 
 
 def test_failing_runs_are_recorded_and_the_sweep_goes_on(tmp_path, capsys) -> None:
-    spec = _write(tmp_path, BASE + '[grid]\n"quad.jz" = [0.3, 0.01]\n')
+    # the analytic backend models rk4 only: an euler run is valid config but that backend's error record
+    # (J_z = 0.01, the old example, is now refused before the sweep: test_hostile.py)
+    spec = _write(tmp_path, BASE + '[grid]\n"sim.integrator" = ["rk4", "euler"]\n')
     store = tmp_path / "err.sqlite"
-    assert cli.main(["sweep", str(spec), "--store", str(store)]) == 0
+    assert cli.main(["sweep", str(spec), "--store", str(store), "--backend", "analytic"]) == 0
     rows = list(csv.DictReader(io.StringIO(_export(store))))
     assert [r["status"] for r in rows][1] == "error" and rows[0]["status"] in ("captured", "timeout")
-    assert "too small" in rows[1]["error"] and rows[1]["t_final_s"] == ""
+    assert "rk4" in rows[1]["error"] and rows[1]["t_final_s"] == ""
     assert "1 errors" in capsys.readouterr().err
 
 

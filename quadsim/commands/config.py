@@ -7,7 +7,7 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quadsim.cli import add_config_args
+    from quadsim.commands._common import add_config_args
 
     p = sub.add_parser("config", help="show the resolved config")
     csub = p.add_subparsers(dest="action", metavar="ACTION")

@@ -12,7 +12,7 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quadsim.cli import add_config_args
+    from quadsim.commands._common import add_config_args
 
     p = sub.add_parser(
         "crosscheck", help="fly one rotor-speed schedule in MuJoCo and in the analytic models",

@@ -16,15 +16,25 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from quadsim.sweep import export_csv
+    from quadsim.sweep_report import export_csv
 
     if args.output == "-":
         export_csv(args.store, sys.stdout)
         return 0
+    from quadsim.atomic import atomic_write, check_writable, same_file
+    from quadsim.errors import UserError
     from quadsim.store import Store
 
+    for suffix in ("", "-wal", "-shm", "-journal"):  # the store and SQLite's files beside it
+        if same_file(args.output, args.store + suffix):
+            raise UserError(f"-o {args.output!r}: is the store {args.store + suffix!r} itself; "
+                            f"give another file for the CSV")
     Store(args.store, readonly=True).close()  # a missing or foreign store fails before OUT.csv is made
-    with open(args.output, "w", newline="") as f:
+    try:
+        check_writable(args.output)
+    except OSError as e:
+        raise UserError(f"-o {args.output!r}: {e.strerror or e}") from None
+    with atomic_write(args.output, newline="") as f:  # a failure leaves an older CSV as it was
         n = export_csv(args.store, f)
     sys.stderr.write(f"quadsim export: {n} runs -> {args.output}\n")
     return 0

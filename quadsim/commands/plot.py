@@ -7,7 +7,7 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quadsim.cli import add_config_args
+    from quadsim.commands._common import add_config_args
 
     p = sub.add_parser(
         "plot", help="draw the paper's figures for one run (PNG)",
@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _plot(args: argparse.Namespace) -> int:
     from quadsim import config
-    from quadsim.cli import UserError
+    from quadsim.errors import UserError
 
     if not 20 <= args.dpi <= 1200:
         raise UserError(f"--dpi {args.dpi}: must be between 20 and 1200")
@@ -34,7 +34,7 @@ def _plot(args: argparse.Namespace) -> int:
         raise UserError(f"--prefix {args.prefix!r}: must not contain a path separator")
     cfg = config.resolve(args.config, args.preset, args.sets)
     if args.from_csv:
-        from quadsim.cli import load_trajectory
+        from quadsim.commands._common import load_trajectory
 
         traj = load_trajectory(args.from_csv)
         label = args.from_csv

@@ -8,7 +8,7 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quadsim.cli import add_config_args
+    from quadsim.commands._common import add_config_args
 
     p = sub.add_parser("run", help="fly one engagement", description="Fly one engagement: the quadrotor "
                        "starts at rest at the origin and is guided towards the moving platform.")
@@ -25,7 +25,7 @@ def _run(args: argparse.Namespace) -> int:
     from quadsim.log import save_csv
 
     if args.from_store:
-        from quadsim.cli import UserError
+        from quadsim.errors import UserError
 
         try:
             from quadsim.store import load_run_config
@@ -35,6 +35,11 @@ def _run(args: argparse.Namespace) -> int:
         cfg = config.resolve(args.config, args.preset, args.sets, base=base)
     else:
         cfg = config.resolve(args.config, args.preset, args.sets)
+    if args.trajectory:
+        _check_output(args.trajectory)
+    from quadsim.limits import check_run_bounds
+
+    check_run_bounds(cfg, logging=bool(args.trajectory))
     res = sim.run(cfg, log=bool(args.trajectory))
     if args.trajectory:
         save_csv(res.traj, args.trajectory)
@@ -56,3 +61,21 @@ def _run(args: argparse.Namespace) -> int:
         lines.append(f"sim steps      {m['sim_steps']} in {m['wall_s']:.3f} s wall")
         sys.stdout.write("\n".join(lines) + "\n")
     return 0
+
+
+def _check_output(path: str) -> None:
+    """Fail before the run, not after it, when --trajectory cannot be written (a folder, a parent
+    that is a file, a folder without write permission); missing parent folders are made."""
+    from pathlib import Path
+
+    from quadsim.atomic import check_writable
+    from quadsim.errors import UserError
+
+    p = Path(path)
+    if p.is_dir():
+        raise UserError(f"--trajectory {path!r}: is a directory; give a file name, e.g. {path.rstrip('/')}/run.csv")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        check_writable(p)
+    except OSError as e:
+        raise UserError(f"--trajectory {path!r}: {e.strerror or e}") from None

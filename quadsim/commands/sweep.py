@@ -29,16 +29,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_sweep)
 
 
+DRY_RUN_CHECK_MAX = 200_000  # a dry run of more runs counts them without building each or reading the store
+
+
 def _sweep(args: argparse.Namespace) -> int:
-    from quadsim import sweep
-    from quadsim.cli import UserError
+    from quadsim import sweep, sweep_report
+    from quadsim.atomic import check_writable, same_file
+    from quadsim.errors import UserError
 
     for name in ("workers", "batch", "chunk"):
         v = getattr(args, name)
         if v is not None and v < 1:
             raise UserError(f"--{name} {v}: must be a positive integer")
+    if same_file(args.store, args.spec):
+        raise UserError(f"--store {args.store!r}: is the spec itself; give another file for the results")
     spec = sweep.load_spec(args.spec)
-    runs = sweep.expand(spec)
     keys = list(spec.grid)
     if args.plot and not args.axis:
         if len(keys) != 1:
@@ -46,13 +51,27 @@ def _sweep(args: argparse.Namespace) -> int:
         args.axis = keys[0]
     if args.axis and args.axis not in keys:
         raise UserError(f"--axis {args.axis}: must be one of the spec's grid keys ({', '.join(keys) or 'none'})")
-    points = len(runs) // max(1, spec.seeds or 1)
+    if args.plot:
+        for other, what in ((args.spec, "the spec"), (args.store, "the store")):
+            if same_file(args.plot, other):
+                raise UserError(f"--plot {args.plot!r}: is {what} itself; give another file for the figure")
+        try:
+            check_writable(args.plot)
+        except OSError as e:
+            raise UserError(f"--plot {args.plot!r}: {e.strerror or e}") from None
+    n, points = sweep.count_runs(spec)
     if args.dry_run:
-        todo, stored = sweep.pending_runs(runs, args.store)
         seeds = f" ({points} grid points x {spec.seeds} seeds)" if spec.seeds else ""
+        if n > DRY_RUN_CHECK_MAX:
+            sys.stdout.write(f"{args.spec}: {n} runs{seeds}; not checked against {args.store} (more than "
+                             f"{DRY_RUN_CHECK_MAX} runs: counted, not built)\n")
+            return 0
+        runs = sweep.expand(spec)
+        todo, stored = sweep.pending_runs(runs, args.store)
         sys.stdout.write(f"{args.spec}: {len(runs)} runs{seeds}; {stored} already stored in {args.store}, "
                          f"{len(todo)} to run\n")
         return 0
+    runs = sweep.expand(spec)
     batch = args.batch or (16384 if args.backend == "analytic" else 1024)
     rep = sweep.run_sweep(runs, args.store, backend=args.backend, grid_keys=keys, workers=args.workers,
                           batch=batch, scheduler=args.scheduler, chunk=args.chunk)
@@ -65,7 +84,7 @@ def _sweep(args: argparse.Namespace) -> int:
     sys.stderr.write(f"quadsim sweep: {rep.total} runs, {rep.stored_before} already stored, {rep.ran} run "
                      f"({rep.errors} errors) in {rep.wall_s:.1f} s ({rate:.1f} runs/s) -> {args.store}\n")
     if args.summary:
-        sys.stdout.write(sweep.format_summary(sweep.summarize(runs, args.store, keys), keys))
+        sys.stdout.write(sweep_report.format_summary(sweep_report.summarize(runs, args.store, keys), keys))
     if args.plot:
-        sweep.plot_summary(runs, args.store, keys, args.axis, args.plot)
+        sweep_report.plot_summary(runs, args.store, keys, args.axis, args.plot)
     return 0

@@ -8,7 +8,7 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quadsim.cli import add_config_args
+    from quadsim.commands._common import add_config_args
 
     p = sub.add_parser("table2", help="reproduce the paper's Table 2")
     add_config_args(p)
@@ -18,9 +18,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _table2(args: argparse.Namespace) -> int:
-    from quadsim.table2 import format_table, run_table2
+    from quadsim.table2 import format_table, run_table2, table2_configs
 
     preset = args.preset or "coherent"
+    _refuse_own_keys(args)
+    if args.plot:
+        _check_plot_dir(args.plot)
+    from quadsim.limits import check_run_bounds
+
+    for _, cfg in table2_configs(preset, args.sets, args.config):
+        check_run_bounds(cfg, logging=bool(args.plot))
     rows, trajs = run_table2(preset, args.sets, args.config, keep_trajectories=bool(args.plot))
     if args.plot:
         from quadsim.plots import plot_table2
@@ -31,3 +38,39 @@ def _table2(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(format_table(rows, preset))
     return 0
+
+
+# table2's six configurations are (platform.speed_kmh, guidance.law) = (10, 20, 30 km/h) x (BPG, LHG);
+# a value given for either would be overwritten, so it is refused instead of ignored.
+OWN_KEYS = ("platform.speed_kmh", "guidance.law")
+
+
+def _refuse_own_keys(args: argparse.Namespace) -> None:
+    from quadsim import config
+    from quadsim.errors import UserError
+
+    for item in args.sets:
+        key, _ = config.parse_set(item)
+        if key in OWN_KEYS:
+            raise UserError(f"--set {item}: table2 sets {key} itself (10, 20, 30 km/h x BPG, LHG); "
+                            f"use quadsim run --set {item} for another value")
+    if args.config:
+        for key in config.load_toml(args.config):
+            if key in OWN_KEYS:
+                raise UserError(f"--config {args.config!r}: sets {key}, which table2 sets itself "
+                                f"(10, 20, 30 km/h x BPG, LHG); leave it out of the file")
+
+
+def _check_plot_dir(path: str) -> None:
+    """--plot names a folder: refuse a file (or a folder that cannot be made) before six runs."""
+    from pathlib import Path
+
+    from quadsim.errors import UserError
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"--plot {path!r}: is a file; --plot takes a folder for the figures")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"--plot {path!r}: cannot make the folder ({e.strerror or e})") from None

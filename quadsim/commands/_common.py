@@ -1,0 +1,63 @@
+"""What several commands share: the config options and reading a trajectory CSV named by ``--from``.
+
+Commands import these from here, not from :mod:`quadsim.cli` (which imports the commands), so that
+the import graph has no cycle; ``quadsim.cli`` re-exports them under their old names.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from quadsim.errors import ConfigError, UserError
+from quadsim.inputs import MAX_CSV_BYTES, check_input
+
+
+def add_config_args(p: argparse.ArgumentParser) -> None:
+    """The --config/--preset/--set options shared by every command that builds a Config."""
+    p.add_argument("--config", metavar="FILE.toml", help="TOML file of config values")
+    p.add_argument("--preset", metavar="NAME", help="coherent (default) | paper-literal | paper-best-fit")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one key; the value is read as TOML (30, true, [5000, 0, 2], \"text\")")
+
+
+def load_trajectory(path: str):  # noqa: ANN201 - quadsim.log.Trajectory
+    """A trajectory CSV named on the command line; UserError (exit 2) when it is not one.
+
+    Refused: a missing file, a folder or device, a file without the columns, without rows, with a
+    time, position or platform position that is not finite, or with a time that does not increase
+    (a plot or a video of such a log would be silently wrong).
+    """
+    import warnings
+
+    from quadsim.log import load_csv
+
+    try:
+        check_input(path, "--from", MAX_CSV_BYTES)
+    except ConfigError as e:
+        raise UserError(str(e)) from None
+    with open(path, "rb") as f:
+        has_rows = sum(1 for line, _ in zip(f, range(2), strict=False) if line.strip()) > 1
+    if not has_rows:
+        raise UserError(f"--from {path!r}: the trajectory has no rows (a header at most)")
+    try:
+        with warnings.catch_warnings():  # numpy's "input contained no data" would be a second line
+            warnings.simplefilter("ignore")
+            traj = load_csv(path)
+    except (ValueError, IndexError, UnicodeDecodeError) as e:
+        msg = " ".join(str(e).split())[:200]
+        raise UserError(f"--from {path!r}: not a quadsim trajectory CSV ({msg})") from None
+    if len(traj) == 0:
+        raise UserError(f"--from {path!r}: the trajectory has no rows")
+    for name, a in (("t", traj.t), ("x, y, z", traj.pos), ("xT, yT, zT", traj.pos_T)):
+        bad = ~np.isfinite(np.asarray(a, dtype=float).reshape(len(traj), -1)).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise UserError(f"--from {path!r}: row {i + 1} has a value of {name} that is not a finite number")
+    dt = np.diff(traj.t)
+    if dt.size and not (dt > 0).all():
+        i = int(np.argmax(~(dt > 0)))
+        raise UserError(f"--from {path!r}: t must increase from row to row; row {i + 2} has t = "
+                        f"{traj.t[i + 1]!r} after {traj.t[i]!r}")
+    return traj

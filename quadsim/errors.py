@@ -1,0 +1,28 @@
+"""The two kinds of user mistake the CLI reports as exit status 2 (one line on stderr, no traceback).
+
+They live here, below every other quadsim module, so that the config, its presets, the store and the
+commands can raise them without importing one another (``quadsim.config`` and ``quadsim.cli``
+re-export them under their old names).
+"""
+
+from __future__ import annotations
+
+
+class ConfigError(ValueError):
+    """A user's mistake in a config key or value; str() is one line for stderr."""
+
+
+class UserError(Exception):
+    """A user's mistake outside the config (a missing file, a bad option); exit 2."""
+
+
+class StoreLocked(RuntimeError):
+    """Another process is writing the results store; exit 1 with one line (docs/sweeps.md, Limits)."""
+
+
+class Terminated(BaseException):
+    """Raised by the CLI's SIGTERM handler: a BaseException, like KeyboardInterrupt, so that no
+    ``except Exception`` of a run swallows it, and so that ``finally`` blocks keep what is finished."""
+
+
+__all__ = ["ConfigError", "StoreLocked", "Terminated", "UserError"]

@@ -1,0 +1,82 @@
+"""Bounded work: a run's memory and length are estimated from its config and refused past stated limits.
+
+Checked before a run starts (``quadsim run``, ``plot``, ``table2``, every run of a sweep), so that a
+``t_max_s`` typed with an extra exponent is one line and exit 2 instead of a MemoryError, a machine
+that swaps, or a sweep that never ends. The limits:
+
+- :data:`MAX_RUN_BYTES` = 2 GiB for the arrays a single run allocates up front: its log, one row of
+  :data:`LOG_COLUMNS` float64 per control step from 0 to ``t_max_s`` (when it logs), and its whole
+  disturbance stream, 6 float64 per held sample (``sim.run`` draws it before the loop; the batched
+  backends keep a ring instead). At the defaults (1 ms control, 1 ms hold) that is 360 bytes per
+  simulated millisecond: ``sim.t_max_s`` up to about 5960 s with the log, 44 700 s without.
+- :data:`MAX_CONTROL_STEPS` = 10^8 control steps per run (``t_max_s / control_dt_s``): about 28 h
+  of simulated time at 1 ms, and some 20 min of wall time for one engine run at 12 us per step.
+- :data:`MAX_SWEEP_RUNS` = 2 000 000 runs per sweep (each run's resolved config is built and kept
+  before the sweep starts, about 6 KiB each); split a larger spec into several.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from quadsim.errors import ConfigError
+
+LOG_COLUMNS = 39  # float64 per log row: quadsim.kernel.NCOL = len(quadsim.log.CSV_COLUMNS)
+DIST_COLUMNS = 6  # float64 per disturbance sample: force (3) and torque (3)
+MAX_RUN_BYTES = 2 * 1024**3
+MAX_CONTROL_STEPS = 10**8
+MAX_SWEEP_RUNS = 2_000_000
+
+__all__ = ["MAX_CONTROL_STEPS", "MAX_RUN_BYTES", "MAX_SWEEP_RUNS", "check_run_bounds", "check_sweep_size",
+           "run_bytes"]
+
+
+def _gib(n: float) -> str:
+    return f"{n / 1024**3:.3g} GiB"
+
+
+def run_bytes(cfg: Any, logging: bool = True, whole_stream: bool = True) -> int:
+    """Bytes a run allocates up front: the log (``logging``) and the whole disturbance stream
+    (``whole_stream``: single runs; the batched backends keep a ring of a few samples)."""
+    from quadsim.disturbance import samples_for
+
+    sim = cfg.sim
+    rows = int(math.ceil(sim.t_max_s / sim.control_dt_s - 1e-9)) + 1  # quadsim.kernel.log_rows_needed
+    total = rows * LOG_COLUMNS * 8 if logging else 0
+    if whole_stream:
+        total += samples_for(sim.t_max_s, sim.control_dt_s, cfg.disturbance) * DIST_COLUMNS * 8
+    return total
+
+
+def check_run_bounds(cfg: Any, logging: bool = True, whole_stream: bool = True) -> None:
+    """ConfigError (exit 2) naming ``sim.t_max_s`` and the limit when a run would exceed one.
+
+    Parameters
+    ----------
+    cfg : quadsim.config.Config.
+    logging : the run keeps its trajectory (``sim.run(cfg, log=True)``).
+    whole_stream : the run draws its whole disturbance stream up front (``sim.run``; False for
+        the batched backends of a sweep).
+    """
+    sim = cfg.sim
+    steps = sim.t_max_s / sim.control_dt_s
+    if steps > MAX_CONTROL_STEPS:
+        raise ConfigError(f"sim.t_max_s = {sim.t_max_s!r}: {steps:.3g} control steps of sim.control_dt_s = "
+                          f"{sim.control_dt_s!r} s, more than the {MAX_CONTROL_STEPS:.0e} a run may take; "
+                          f"at most {MAX_CONTROL_STEPS * sim.control_dt_s:.6g} s")
+    need = run_bytes(cfg, logging, whole_stream)
+    if need > MAX_RUN_BYTES:
+        per_s = need / sim.t_max_s
+        what = "its log and disturbance stream" if logging and whole_stream else (
+            "its log" if logging else "its disturbance stream")
+        hint = " (or leave out the trajectory)" if logging else ""
+        raise ConfigError(f"sim.t_max_s = {sim.t_max_s!r}: the run would need {_gib(need)} for {what}, more than "
+                          f"the {_gib(MAX_RUN_BYTES)} limit; at most {MAX_RUN_BYTES / per_s:.6g} s here{hint}")
+
+
+def check_sweep_size(n: int) -> None:
+    """ConfigError when a spec makes more than :data:`MAX_SWEEP_RUNS` runs."""
+    if n > MAX_SWEEP_RUNS:
+        raise ConfigError(f"the spec makes {n} runs, more than the {MAX_SWEEP_RUNS} one sweep may hold; "
+                          f"split the grid into several specs")
