@@ -95,10 +95,10 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         sys.stderr.write(f"quadsim {args.command}: interrupted\n")
-        return 130
+        return _stopped(130, argv)
     except Terminated:
         sys.stderr.write(f"quadsim {args.command}: terminated\n")
-        return 143
+        return _stopped(143, argv)
     except BrokenPipeError:
         return 0
     except OSError as e:
@@ -113,6 +113,18 @@ def main(argv: list[str] | None = None) -> int:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
     return int(rc or 0)
+
+
+def _stopped(code: int, argv: list[str] | None) -> int:
+    """The exit status of an interrupted command. As the program itself (``argv`` from the command
+    line), exit at once: the command's ``finally`` blocks have run (runs committed, stores closed,
+    workers stopped, temporaries removed) and the interpreter's teardown of numba, MuJoCo and
+    matplotlib would take another 0.2-1 s, past the 0.5 s a signal is given to stop."""
+    if argv is None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 def _one_line(e: BaseException) -> str:

@@ -40,7 +40,9 @@ def _plot(args: argparse.Namespace) -> int:
         label = args.from_csv
     else:
         from quadsim import sim
+        from quadsim.limits import check_run_bounds
 
+        check_run_bounds(cfg, logging=True)
         res = sim.run(cfg)
         traj = res.traj
         label = f"{cfg.guidance.law.upper()}, {cfg.platform.speed_kmh:g} km/h, {res.status}"
