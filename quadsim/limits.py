@@ -11,8 +11,9 @@ that swaps, or a sweep that never ends. The limits:
   simulated millisecond: ``sim.t_max_s`` up to about 5960 s with the log, 44 700 s without.
 - :data:`MAX_CONTROL_STEPS` = 10^8 control steps per run (``t_max_s / control_dt_s``): about 28 h
   of simulated time at 1 ms, and some 20 min of wall time for one engine run at 12 us per step.
-- :data:`MAX_SWEEP_RUNS` = 2 000 000 runs per sweep (each run's resolved config is built and kept
-  before the sweep starts, about 6 KiB each); split a larger spec into several.
+- :data:`MAX_SWEEP_RUNS` = 1 000 000 runs per sweep: each run's resolved config is built and kept
+  before the sweep starts, 6.0 KiB and 0.12 ms each (measured on 20 000 runs), so a million is
+  about 6 GiB and 2 min before the first run; split a larger spec into several.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ LOG_COLUMNS = 39  # float64 per log row: quadsim.kernel.NCOL = len(quadsim.log.C
 DIST_COLUMNS = 6  # float64 per disturbance sample: force (3) and torque (3)
 MAX_RUN_BYTES = 2 * 1024**3
 MAX_CONTROL_STEPS = 10**8
-MAX_SWEEP_RUNS = 2_000_000
+MAX_SWEEP_RUNS = 1_000_000
 
 __all__ = ["MAX_CONTROL_STEPS", "MAX_RUN_BYTES", "MAX_SWEEP_RUNS", "check_run_bounds", "check_sweep_size",
            "run_bytes"]

@@ -24,6 +24,7 @@ on each run's config, so an interrupted sweep resumed gives the same rows as an 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import logging
@@ -497,7 +498,10 @@ def _run_dask(todo: list[Run], committer: _Committer, backend: str, batch: int, 
             client = Client(scheduler, timeout=dask.config.get("quadsim.connect_timeout", "10s"))
         except (OSError, ValueError, TimeoutError) as e:
             raise ConfigError(f"--scheduler {scheduler}: cannot connect ({e})") from None
+    pids: dict[str, int] = {}
     try:
+        if cluster is not None:  # ours to stop at once on an interrupt
+            pids = client.run(os.getpid)
         nworkers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
         tasks = _Tasks(todo, _task_size(len(todo), nworkers, chunk), committer)
         name = f"quadsim-sweep-{uuid.uuid4().hex}"
@@ -521,7 +525,27 @@ def _run_dask(todo: list[Run], committer: _Committer, backend: str, batch: int, 
                 pending.discard(fut)
                 tasks.finished(futs[fut], fut.result())
                 fut.release()
-    finally:
+    except BaseException as e:
+        if not isinstance(e, Exception):
+            # SIGINT/SIGTERM: the LocalCluster's workers are killed, not drained (a graceful close
+            # takes one to three seconds; the committer already has what finished)
+            for pid in pids.values():
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
+            # closed behind the interrupt's back: the CLI exits at once (and Dask's worker
+            # processes end with their parent); a caller that goes on gets them closed
+            threading.Thread(target=_close_dask, args=(client, cluster, True), daemon=True).start()
+            raise
+        _close_dask(client, cluster)
+        raise
+    _close_dask(client, cluster)
+
+
+def _close_dask(client: Any, cluster: Any, quiet: bool = False) -> None:
+    try:
         client.close()
         if cluster is not None:
             cluster.close()
+    except Exception:  # noqa: BLE001 - after an interrupt a close that fails has nothing left to keep
+        if not quiet:
+            raise

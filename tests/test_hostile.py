@@ -209,13 +209,18 @@ def test_6_ctrl_c_during_a_long_run_exits_130_within_half_a_second() -> None:
     _one_line(err, "interrupted")
 
 
-@pytest.mark.parametrize("sig, code, word", [(2, 130, "interrupted"), (15, 143, "terminated")])
-def test_6_a_signalled_sweep_stops_at_once_and_keeps_its_finished_runs(sig, code, word, tmp_path) -> None:
+@pytest.mark.parametrize("sig, code, word, where", [
+    (2, 130, "interrupted", []), (15, 143, "terminated", []),
+    pytest.param(2, 130, "interrupted", ["--workers", "2"], marks=pytest.mark.slow),
+    pytest.param(15, 143, "terminated", ["--scheduler", "local", "--workers", "2"], marks=pytest.mark.slow)],
+    ids=["int-local", "term-local", "int-pool", "term-dask"])
+def test_6_a_signalled_sweep_stops_at_once_and_keeps_its_finished_runs(sig, code, word, where, tmp_path) -> None:
     spec = tmp_path / "s.toml"
-    spec.write_text("seeds = 400\n" + SHORT)
+    spec.write_text("seeds = 1000\n" + SHORT)
     path = tmp_path / "r.sqlite"
     p = subprocess.Popen([sys.executable, "-m", "quadsim.cli", "sweep", str(spec), "--store", str(path),
-                          "--batch", "1", "--chunk", "100000"], stderr=subprocess.PIPE, text=True)
+                          "--batch", "1", "--chunk", "100000", *where], stderr=subprocess.PIPE, text=True)
+    kids = _descendants(p.pid)
     _wait_for_runs(p, path, 1)
     t0 = time.perf_counter()
     p.send_signal(sig)
@@ -223,7 +228,9 @@ def test_6_a_signalled_sweep_stops_at_once_and_keeps_its_finished_runs(sig, code
     assert p.returncode == code and time.perf_counter() - t0 < 0.5
     _one_line(err, word)
     n = _count(path)
-    assert 0 < n < 400  # the finished runs were committed on the way out (chunk 100000 never filled)
+    assert 0 < n < 1000  # the finished runs were committed on the way out (chunk 100000 never filled)
+    time.sleep(0.5)
+    assert not [k for k in kids if _alive(k)]  # no worker left running
 
 
 # ---- 7: user mistakes --------------------------------------------------------------------------------
