@@ -194,9 +194,12 @@ def _started(p: subprocess.Popen, seconds: float) -> None:
 @pytest.mark.slow
 def test_6_ctrl_c_during_a_long_run_exits_130_within_half_a_second() -> None:
     # needs the lead's change: the compiled single-run loop returns to Python every ~0.1 s of wall time
+    # no disturbance (and a 10 s hold, so that its stream is 1000 samples, not 10^7): the loop starts
+    # within 3 s and then runs for minutes (capture at 1 nm never happens; it does not diverge)
     p = subprocess.Popen([sys.executable, "-m", "quadsim.cli", "run", "--set", "sim.t_max_s=1e4",
-                          "--set", "sim.capture_m=1e-9"], stderr=subprocess.PIPE, text=True)
-    _started(p, 6.0)  # imports, model build, disturbance draw: the loop is running by now
+                          "--set", "sim.capture_m=1e-9", "--set", "disturbance.enabled=false",
+                          "--set", "disturbance.hold_s=10"], stderr=subprocess.PIPE, text=True)
+    _started(p, 6.0)  # imports and the model build are done: the compiled loop is running
     t0 = time.perf_counter()
     p.send_signal(2)
     try:
