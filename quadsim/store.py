@@ -14,6 +14,9 @@ NOTHING``); any other bad row fails its whole chunk.
 A store holds runs of one backend (recorded in its ``meta`` table): the engine and the analytic
 model give close but not identical numbers, and a run id names a config, not a backend.
 
+While a sweep writes, the file is in WAL mode; the writer returns it to SQLite's default journal
+when it closes, so that readers leave no ``-wal``/``-shm`` files behind.
+
 A store identifies itself: SQLite's ``application_id`` is :data:`APPLICATION_ID` ("QSIM") and
 ``meta.schema_version`` is :data:`SCHEMA_VERSION`. Any other SQLite file (tables of its own, or
 another application id) is refused with one line and left as it was; a quadsim store made before
@@ -173,6 +176,12 @@ class Store:
     def close(self) -> None:
         conn = getattr(self, "conn", None)
         if conn is not None:
+            if self._lock_fd is not None:
+                # the writer leaves one self-contained file: out of WAL mode, readers (export, dry
+                # runs) make no -wal and -shm files beside it (0 bytes, left behind). A reader still
+                # open keeps it in WAL mode, which is harmless.
+                with contextlib.suppress(sqlite3.Error):
+                    conn.execute("PRAGMA journal_mode=DELETE")
             conn.close()
         if self._lock_fd is not None:
             with contextlib.suppress(OSError):

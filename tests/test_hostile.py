@@ -529,3 +529,15 @@ def test_no_import_cycles_among_the_modules_this_issue_touched() -> None:
 
     cycles = sorted((a, b) for a in mine for b in graph[a] if reaches(b, a) and "quadsim.commands.render" not in (a, b))
     assert cycles == []
+
+
+def test_14_readers_leave_no_sqlite_side_files(capsys, tmp_path) -> None:
+    # the writer takes the store out of WAL mode when it closes: export and dry runs then make no
+    # 0-byte -wal and 32 KiB -shm files beside it (they did before)
+    spec = tmp_path / "s.toml"
+    spec.write_text(SHORT)
+    path = tmp_path / "r.sqlite"
+    assert cli.main(["sweep", str(spec), "--store", str(path)]) == 0
+    assert cli.main(["export", str(path), "-o", str(tmp_path / "r.csv")]) == 0
+    assert cli.main(["sweep", str(spec), "--store", str(path), "--dry-run"]) == 0
+    assert sorted(os.listdir(tmp_path)) == ["r.csv", "r.sqlite", "s.toml"]
