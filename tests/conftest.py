@@ -1,8 +1,10 @@
-"""Shared fixtures: a seeded Generator and short engagements."""
+"""Shared fixtures: a seeded Generator, short engagements and a small file system."""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import uuid
 
 import numpy as np
 import pytest
@@ -13,3 +15,17 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 @pytest.fixture(scope="session")
 def rng() -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(12345))
+
+
+@pytest.fixture()
+def tiny_fs(tmp_path):
+    """A 64 KiB tmpfs for full-disk cases (needs root); skipped where the machine does not allow one."""
+    d = tmp_path / f"fs{uuid.uuid4().hex[:6]}"
+    d.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(d)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {r.stderr.strip() or r.returncode}")
+    try:
+        yield d
+    finally:
+        subprocess.run(["umount", "-l", str(d)], check=False)

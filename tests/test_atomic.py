@@ -3,26 +3,10 @@
 from __future__ import annotations
 
 import os
-import subprocess
-import uuid
 
 import pytest
 
 from quadsim.atomic import atomic_path, atomic_write, check_writable, same_file
-
-
-@pytest.fixture()
-def tiny_fs(tmp_path):
-    """A 64 KiB tmpfs (root only); skipped where the machine does not allow mounting one."""
-    d = tmp_path / f"fs{uuid.uuid4().hex[:6]}"
-    d.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(d)], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here: {r.stderr.strip() or r.returncode}")
-    try:
-        yield d
-    finally:
-        subprocess.run(["umount", "-l", str(d)], check=False)
 
 
 def test_writes_the_whole_file_and_leaves_nothing_else(tmp_path) -> None:

@@ -13,7 +13,6 @@ import sqlite3
 import subprocess
 import sys
 import time
-import uuid
 
 import pytest
 
@@ -37,6 +36,13 @@ def _one_line(err: str, *words: str) -> None:
         assert w in err, (w, err)
 
 
+def _refused(capsys, argv: list[str], *words: str) -> None:
+    """The command exits 2 with one line on stderr holding every word."""
+    rc, err = _cli(capsys, *argv)
+    assert rc == 2, (argv, err)
+    _one_line(err, *words)
+
+
 def _digest(path) -> str:
     with open(path, "rb") as f:
         return hashlib.sha256(f.read()).hexdigest()
@@ -58,28 +64,13 @@ def store(tmp_path_factory):
     return spec, path
 
 
-@pytest.fixture()
-def tiny_fs(tmp_path):
-    d = tmp_path / f"fs{uuid.uuid4().hex[:6]}"
-    d.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(d)], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here: {r.stderr.strip() or r.returncode}")
-    try:
-        yield d
-    finally:
-        subprocess.run(["umount", "-l", str(d)], check=False)
-
-
 # ---- 1, 3: export -------------------------------------------------------------------------------
 def test_1_export_onto_its_own_store_is_refused_and_the_store_kept(store, capsys, tmp_path) -> None:
     _, path = store
     before = _digest(path)
     os.symlink(path, tmp_path / "alias.sqlite")
     for out in (str(path), os.path.join(os.path.dirname(path), ".", "runs.sqlite"), str(tmp_path / "alias.sqlite")):
-        rc, err = _cli(capsys, "export", str(path), "-o", out)
-        assert rc == 2
-        _one_line(err, "-o", "is the store")
+        _refused(capsys, ["export", str(path), "-o", out], "-o", "is the store")
     assert _digest(path) == before and _count(path) == 4
 
 
@@ -94,9 +85,7 @@ def test_3_export_on_a_full_disk_keeps_the_old_csv_and_leaves_no_temporary(store
                 f.flush()
         except OSError:
             pass
-    rc, err = _cli(capsys, "export", str(path), "-o", str(out))
-    assert rc == 2
-    _one_line(err, str(out), "No space left on device")
+    _refused(capsys, ["export", str(path), "-o", str(out)], str(out), "No space left on device")
     assert out.read_text() == "old,csv\n1,2\n"
     assert sorted(os.listdir(tiny_fs)) == ["filler", "runs.csv"]
 
@@ -113,15 +102,12 @@ def test_3_export_writes_atomically_and_the_same_bytes(store, capsys, tmp_path) 
 
 # ---- 4: seeds ------------------------------------------------------------------------------------
 def test_4_seed_of_2_63_is_refused_before_anything_runs(capsys, tmp_path) -> None:
-    rc, err = _cli(capsys, "run", "--set", f"sim.seed={2**63}")
-    assert rc == 2
-    _one_line(err, "sim.seed = 9223372036854775808", "2^63 - 1")
+    _refused(capsys, ["run", "--set", f"sim.seed={2**63}"], "sim.seed = 9223372036854775808", "2^63 - 1")
     assert config.build({"sim.seed": 2**63 - 1}).sim.seed == 2**63 - 1  # the largest allowed
     spec = tmp_path / "s.toml"
     spec.write_text(SHORT + '[grid]\n"sim.seed" = [5, 9223372036854775808]\n')
-    rc, err = _cli(capsys, "sweep", str(spec), "--store", str(tmp_path / "r.sqlite"))
-    assert rc == 2
-    _one_line(err, 'grid point {"sim.seed": 9223372036854775808}', "sim.seed")
+    _refused(capsys, ["sweep", str(spec), "--store", str(tmp_path / "r.sqlite")],
+             'grid point {"sim.seed": 9223372036854775808}', "sim.seed")
     assert not (tmp_path / "r.sqlite").exists()  # refused before the store is made
 
 
@@ -158,9 +144,8 @@ def test_5_unbounded_runs_are_refused_naming_the_key_and_the_limit(argv, words, 
 def test_5_sweep_of_an_unbounded_run_and_a_huge_dry_run(capsys, tmp_path) -> None:
     spec = tmp_path / "s.toml"
     spec.write_text('[grid]\n"sim.t_max_s" = [1.0, 1e9]\n')
-    rc, err = _cli(capsys, "sweep", str(spec), "--store", str(tmp_path / "r.sqlite"))
-    assert rc == 2
-    _one_line(err, 'grid point {"sim.t_max_s": 1000000000.0}', "1e+08")
+    _refused(capsys, ["sweep", str(spec), "--store", str(tmp_path / "r.sqlite")],
+             'grid point {"sim.t_max_s": 1000000000.0}', "1e+08")
     big = tmp_path / "big.toml"  # 100 x 300 grid points x 1000 seeds = 3e7 runs
     big.write_text("seeds = 1000\n[grid]\n" + f'"platform.speed_kmh" = {list(range(100))}\n'
                    + f'"guidance.pn_gain" = {[1 + i for i in range(300)]}\n')
@@ -169,9 +154,8 @@ def test_5_sweep_of_an_unbounded_run_and_a_huge_dry_run(capsys, tmp_path) -> Non
     assert rc == 0 and time.perf_counter() - t0 < 5.0
     n, points = sweep.count_runs(sweep.load_spec(big))
     assert (n, points) == (100 * 300 * 1000, 100 * 300)
-    rc, err = _cli(capsys, "sweep", str(big), "--store", str(tmp_path / "b.sqlite"))
-    assert rc == 2
-    _one_line(err, "30000000 runs", str(limits.MAX_SWEEP_RUNS))
+    _refused(capsys, ["sweep", str(big), "--store", str(tmp_path / "b.sqlite")],
+             "30000000 runs", str(limits.MAX_SWEEP_RUNS))
     assert sorted(os.listdir(tmp_path)) == ["big.toml", "s.toml"]
 
 
@@ -296,12 +280,8 @@ def test_7_a_tampered_store_row_is_one_line(store, capsys, tmp_path) -> None:
         dst.execute("UPDATE runs SET config_json = '{\"quad.mass_kg\": 2.0,', grid_json = '[' WHERE run_id = ?",
                     (rid,))
     dst.close()
-    rc, err = _cli(capsys, "export", str(bad), "-o", str(tmp_path / "o.csv"))
-    assert rc == 2
-    _one_line(err, str(bad), rid, "damaged")
-    rc, err = _cli(capsys, "run", "--from-store", str(bad), rid)
-    assert rc == 2
-    _one_line(err, rid, "damaged")
+    _refused(capsys, ["export", str(bad), "-o", str(tmp_path / "o.csv")], str(bad), rid, "damaged")
+    _refused(capsys, ["run", "--from-store", str(bad), rid], rid, "damaged")
     assert not (tmp_path / "o.csv").exists()
 
 
@@ -313,9 +293,8 @@ def test_8_grids_are_validated_per_combination(capsys, tmp_path) -> None:
     assert [(r.flat["sim.control_dt_s"], r.flat["sim.dt_s"]) for r in runs] == [(0.003, 0.001), (0.003, 0.003)]
     bad = tmp_path / "bad.toml"
     bad.write_text('[grid]\n"sim.control_dt_s" = [0.003, 0.002]\n"sim.dt_s" = [0.001, 0.003]\n')
-    rc, err = _cli(capsys, "sweep", str(bad), "--store", str(tmp_path / "r.sqlite"))
-    assert rc == 2
-    _one_line(err, 'grid point {"sim.control_dt_s": 0.002, "sim.dt_s": 0.003}', "integer multiple")
+    _refused(capsys, ["sweep", str(bad), "--store", str(tmp_path / "r.sqlite")],
+             'grid point {"sim.control_dt_s": 0.002, "sim.dt_s": 0.003}', "integer multiple")
 
 
 # ---- 9, 10: stores -----------------------------------------------------------------------------------
@@ -331,9 +310,7 @@ def test_9_a_foreign_sqlite_file_is_refused_and_left_as_it_was(capsys, tmp_path)
     before = _digest(foreign)
     for argv in (["sweep", str(spec), "--store", str(foreign)], ["export", str(foreign), "-o", "-"],
                  ["sweep", str(spec), "--store", str(foreign), "--dry-run"]):
-        rc, err = _cli(capsys, *argv)
-        assert rc == 2
-        _one_line(err, str(foreign), "not a quadsim results store", "notes")
+        _refused(capsys, [*argv], str(foreign), "not a quadsim results store", "notes")
     assert _digest(foreign) == before and sorted(os.listdir(tmp_path)) == ["other.sqlite", "s.toml"]
 
 
@@ -423,26 +400,18 @@ def test_11_workers_die_with_a_killed_sweep(where, tmp_path) -> None:
 def test_12_a_setting_given_twice_in_one_toml_names_both(capsys, tmp_path) -> None:
     f = tmp_path / "c.toml"
     f.write_text('"quad.jz" = 0.4\n[quad]\njz = 0.5\n')
-    rc, err = _cli(capsys, "run", "--config", str(f))
-    assert rc == 2
-    _one_line(err, "quad.jz", "'quad.jz'", "[quad] 'jz'", "given twice")
+    _refused(capsys, ["run", "--config", str(f)], "quad.jz", "'quad.jz'", "[quad] 'jz'", "given twice")
     spec = tmp_path / "s.toml"
     spec.write_text('[base]\n"sim.t_max_s" = 1.0\n[base.sim]\nt_max_s = 2.0\n')
-    rc, err = _cli(capsys, "sweep", str(spec), "--store", str(tmp_path / "r.sqlite"))
-    assert rc == 2
-    _one_line(err, "sim.t_max_s", "given twice")
+    _refused(capsys, ["sweep", str(spec), "--store", str(tmp_path / "r.sqlite")], "sim.t_max_s", "given twice")
 
 
 def test_12_table2_refuses_the_keys_it_sets_itself(capsys, tmp_path) -> None:
     for item, key in (("platform.speed_kmh=5", "platform.speed_kmh"), ("guidance.law='pn'", "guidance.law")):
-        rc, err = _cli(capsys, "table2", "--set", item)
-        assert rc == 2
-        _one_line(err, f"--set {item}", key, "table2 sets")
+        _refused(capsys, ["table2", "--set", item], f"--set {item}", key, "table2 sets")
     f = tmp_path / "c.toml"
     f.write_text('[platform]\nspeed_kmh = 5\n')
-    rc, err = _cli(capsys, "table2", "--config", str(f))
-    assert rc == 2
-    _one_line(err, "platform.speed_kmh", "table2 sets")
+    _refused(capsys, ["table2", "--config", str(f)], "platform.speed_kmh", "table2 sets")
 
 
 # ---- 14: nothing left behind ----------------------------------------------------------------------
