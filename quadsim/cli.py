@@ -122,8 +122,8 @@ def _stopped(code: int, argv: list[str] | None) -> int:
     matplotlib would take another 0.2-1 s, past the 0.5 s a signal is given to stop."""
     if argv is None:
         mp_util = sys.modules.get("multiprocessing.util")
-        if mp_util is not None:  # unlink the pool queue's semaphores, else the resource tracker warns
-            mp_util._exit_function()  # the multiprocessing atexit hook that os._exit skips
+        if mp_util is not None:  # unlink the pool queue's semaphores, else the resource tracker warns;
+            mp_util._run_finalizers(0)  # the part of multiprocessing's atexit hook that does not join children
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

@@ -170,7 +170,7 @@ def expand(spec: Spec) -> list[Run]:
 
 # ---- running ------------------------------------------------------------------------------------
 COMMIT_AFTER_S = 1.0  # a finished run waits at most this long (plus one timer tick) for its commit
-_STREAM_EVERY_S = 0.5  # workers send finished records to the writer at least this often
+_STREAM_EVERY_S = 0.25  # workers send finished records to the writer this often
 _STREAM: Any = None  # in a pool worker: the queue's put (set by _pool_worker_init)
 _WATCHDOG: list[int] = []  # the pid a worker's watchdog watches (started once per worker process)
 
@@ -181,9 +181,11 @@ def run_chunk(flats: Sequence[dict[str, Any]], backend: str, batch: int, nthread
     """A task: run these configs through :func:`quadsim.batch.run_many`; the records, in order.
 
     Runs in pool and Dask workers, which never touch the store. With ``tag``, the records of runs
-    that finish are also sent to the writing process as they come (every :data:`_STREAM_EVERY_S`, as
+    that finish are also sent to the writing process (every :data:`_STREAM_EVERY_S`, as
     ``[(tag, index, record), ...]``), through the pool's queue or the Dask queue ``queue_name``, so
-    that the writer can commit them by time, before the whole task ends. With ``parent_pid``, a
+    that the writer can commit them by time, before the whole task ends. The delay from a run's end
+    to its commit is at most 0.25 s here + 0.1-0.2 s of the writer's polling + :data:`COMMIT_AFTER_S`
+    + 0.1 s of its timer: under 1.6 s, inside the 2 s promised. With ``parent_pid``, a
     watchdog thread ends this worker process when that process (the sweep) is gone."""
     if parent_pid is not None:
         _start_watchdog(parent_pid)
@@ -192,20 +194,44 @@ def run_chunk(flats: Sequence[dict[str, Any]], backend: str, batch: int, nthread
         from distributed import Queue
 
         put = Queue(queue_name).put
-    on_result = None
-    if tag is not None and put is not None:
-        pending: list[tuple[int, int, dict[str, Any]]] = []
-        last = [time.monotonic()]
+    sender = _Sender(put) if tag is not None and put is not None else None
+    try:
+        return run_many(list(flats), backend, batch=max(1, min(int(batch), len(flats))), nthread=nthread,
+                        on_result=None if sender is None else lambda i, rec: sender.add((tag, i, rec)))
+    finally:
+        if sender is not None:
+            sender.close()  # what it did not send comes back with the task's result
 
-        def on_result(i: int, rec: dict[str, Any]) -> None:
-            pending.append((tag, i, rec))
-            if time.monotonic() - last[0] >= _STREAM_EVERY_S:
-                put(pending[:])
-                pending.clear()
-                last[0] = time.monotonic()
 
-    return run_many(list(flats), backend, batch=max(1, min(int(batch), len(flats))), nthread=nthread,
-                    on_result=on_result)
+class _Sender:
+    """A worker's records sent to the writer every :data:`_STREAM_EVERY_S` by a thread (also while no
+    run ends), so that the writer's commit by time does not wait for the whole task."""
+
+    def __init__(self, put: Callable[[list[Any]], Any]) -> None:
+        self._put = put
+        self._pending: list[tuple[int, int, dict[str, Any]]] = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="quadsim-stream", daemon=True)
+        self._thread.start()
+
+    def add(self, item: tuple[int, int, dict[str, Any]]) -> None:
+        with self._lock:
+            self._pending.append(item)
+
+    def _loop(self) -> None:
+        while not self._stop.wait(_STREAM_EVERY_S):
+            with self._lock:
+                items, self._pending = self._pending, []
+            if items:
+                try:
+                    self._put(items)
+                except Exception:  # noqa: BLE001 - streaming is a head start; the task's result has them all
+                    return
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
 
 
 def _start_watchdog(parent_pid: int) -> None:
