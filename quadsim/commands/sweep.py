@@ -20,7 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="runs stepped together (default 1024 engine, 16384 analytic)")
     p.add_argument("--scheduler", metavar="local|ADDRESS",
                    help="run chunks on Dask: 'local' starts a LocalCluster, an address joins a cluster")
-    p.add_argument("--chunk", type=int, metavar="N", help="runs per store transaction and per task (default 256)")
+    p.add_argument("--chunk", type=int, metavar="N", help="runs per task, and per store transaction at most "
+                   "(finished runs are also committed once they have waited 1 s; default 256)")
     p.add_argument("--dry-run", action="store_true", help="print how many runs the spec makes and how many "
                    "are stored; run nothing")
     p.add_argument("--summary", action="store_true", help="print per-grid-point statistics after the sweep")
