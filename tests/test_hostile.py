@@ -510,3 +510,19 @@ def test_14_readers_leave_no_sqlite_side_files(capsys, tmp_path) -> None:
     assert cli.main(["export", str(path), "-o", str(tmp_path / "r.csv")]) == 0
     assert cli.main(["sweep", str(spec), "--store", str(path), "--dry-run"]) == 0
     assert sorted(os.listdir(tmp_path)) == ["r.csv", "r.sqlite", "s.toml"]
+
+
+def test_9_a_store_made_before_the_id_is_adopted(store, tmp_path) -> None:
+    _, path = store
+    old = tmp_path / "old.sqlite"
+    src, dst = sqlite3.connect(path), sqlite3.connect(old)
+    src.backup(dst)
+    src.close()
+    with dst:  # what the code before the id wrote: meta and runs, application_id 0
+        dst.execute("PRAGMA application_id = 0")
+        dst.execute("DELETE FROM meta WHERE key = 'schema_version'")
+    dst.close()
+    assert _count(old) == 4  # read as it is
+    with Store(old) as st:  # the writer adopts it
+        assert st.conn.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
+        assert st.meta("schema_version") == 1 and st.count() == 4
