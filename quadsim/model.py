@@ -15,17 +15,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from quadsim import params
 from quadsim.params import QuadParams, SimParams, hover_rotor_speed
 
 ROTOR_POS_UNIT = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))  # rotor j position / L (body x, y)
 YAW_SIGN = (-1.0, 1.0, -1.0, 1.0)  # sign of d Omega_j^2 about body +z (Eq. 16)
-ROTOR_PERP_INERTIA = 6e-4  # kg m^2, each rotor about its diameters (ours; >= J_v / 2 for a disc)
-
-
-def rotor_perp_inertia(p: QuadParams) -> float:
-    """Each rotor's inertia about its diameters, kg m^2: 6e-4 (Table 1's rotor), or 0.6 J_v for a smaller
-    rotor (a thin disc has J_v / 2; 0.6 J_v allows for the hub and motor bell)."""
-    return min(ROTOR_PERP_INERTIA, 0.6 * p.jv)
+ROTOR_PERP_INERTIA = params.ROTOR_PERP_INERTIA  # kg m^2 (the rule: QuadParams.rotor_perp_inertia)
 ROTOR_HEIGHT_M = 0.0  # m, rotor centres of mass in the plane of C (discs drawn 2 cm above)
 
 _INTEGRATOR = {
@@ -86,20 +81,14 @@ def index_model(m: mujoco.MjModel) -> ModelIndex:
 
 
 def hub_inertia(p: QuadParams) -> tuple[float, float, float]:
-    """Hub inertia so that the vehicle has J_x, J_y about C and yaw inertia J_z (models/README.md).
+    """Hub inertia so that the vehicle has J_x, J_y about C and yaw inertia J_z (models/README.md):
+    :attr:`quadsim.params.QuadParams.hub_inertia` (validated there: a QuadParams that exists can be built).
 
     Rotors contribute their diameters' inertia and m_r L^2 (parallel axes). Their spin-axis inertia J_v
     is not compensated in z: the rotors spin freely about z, so their J_v is not part of the inertia
     that yaw torques see. The vehicle's yaw inertia with spinning rotors is exactly J_z.
     """
-    mr, L, ip = p.rotor_mass_kg, p.arm_m, rotor_perp_inertia(p)
-    ixx = p.jx - 4 * ip - 2 * mr * L * L
-    iyy = p.jy - 4 * ip - 2 * mr * L * L
-    izz = p.jz - 4 * mr * L * L
-    if min(ixx, iyy, izz) <= 0 or ixx + iyy < izz or ixx + izz < iyy or iyy + izz < ixx:
-        raise ValueError(f"quad: J = ({p.jx}, {p.jy}, {p.jz}) is too small or not a rigid body's inertia "
-                         f"once the rotors (quad.rotor_mass_kg = {mr}) are taken out")
-    return (ixx, iyy, izz)
+    return p.hub_inertia
 
 
 def _spec(p: QuadParams, sp: SimParams) -> mujoco.MjSpec:
@@ -119,7 +108,7 @@ def _spec(p: QuadParams, sp: SimParams) -> mujoco.MjSpec:
         rb = spec.body(f"rotor{j + 1}")
         rb.pos = pos
         rb.mass = p.rotor_mass_kg
-        rb.inertia = [rotor_perp_inertia(p), rotor_perp_inertia(p), p.jv]
+        rb.inertia = [p.rotor_perp_inertia, p.rotor_perp_inertia, p.jv]
         spec.site(f"thrust{j + 1}").pos = pos
         act = spec.actuator(f"rotor{j + 1}")
         act.gear = [0.0, 0.0, 1.0, 0.0, 0.0, YAW_SIGN[j] * p.d / p.b]

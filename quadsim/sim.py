@@ -22,6 +22,7 @@ from quadsim import engine, kernel, loop, scenario, schema
 from quadsim.config import Config
 from quadsim.layout import NCOL, PATH, S
 from quadsim.layout import P as P_
+from quadsim.limits import check_run_bounds
 from quadsim.log import Trajectory, from_table
 
 
@@ -57,6 +58,7 @@ def run(cfg: Config, log: bool = True,
     -------
     RunResult(status, metrics, traj).
     """
+    check_run_bounds(cfg, logging=log)
     t0 = time.perf_counter()
     m, idx = engine.model_for(cfg.quad, cfg.sim)
     backend = engine.SingleEngine(m, idx, cfg.sim.n_substeps)

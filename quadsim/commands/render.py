@@ -13,7 +13,7 @@ CAMERAS = ("chase", "side", "top", "platform")  # quadsim.render.CAMERAS (not im
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quadsim.cli import add_config_args
+    from quadsim.commands._common import add_config_args
 
     p = sub.add_parser(
         "render", help="render an engagement to MP4 or GIF (offscreen, EGL)",
@@ -46,7 +46,7 @@ def _check(args: argparse.Namespace) -> str:
     import math
     from pathlib import Path
 
-    from quadsim.cli import UserError
+    from quadsim.errors import UserError
 
     suffix = Path(args.output).suffix.lower()
     if suffix not in (".mp4", ".gif"):
@@ -61,7 +61,7 @@ def _check(args: argparse.Namespace) -> str:
 
 def _check_rates(args: argparse.Namespace, suffix: str, render) -> None:  # noqa: ANN001 - the package
     """--width, --height, --fps and --speed within what a video can show (exit 2 otherwise)."""
-    from quadsim.cli import UserError
+    from quadsim.errors import UserError
 
     lo, hi = render.SIZE_RANGE
     for name in ("width", "height"):
@@ -82,7 +82,7 @@ def _check_rates(args: argparse.Namespace, suffix: str, render) -> None:  # noqa
 
 def _check_frames(args: argparse.Namespace, suffix: str, t_span_s: float, render) -> None:  # noqa: ANN001
     """Refuse, before drawing, a video past ``render.MAX_FRAMES`` frames, naming the options to change."""
-    from quadsim.cli import UserError
+    from quadsim.errors import UserError
 
     fps = args.fps or render.DEFAULTS[suffix][2]
     moving, held = render.frame_counts(0.0, t_span_s, fps, args.speed, args.hold)
@@ -100,13 +100,13 @@ def _render(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from quadsim import config
-    from quadsim.cli import UserError
+    from quadsim.errors import UserError
 
     suffix = _check(args)
     cfg = config.resolve(args.config, args.preset, args.sets)
     traj = None
     if args.from_csv:
-        from quadsim.cli import load_trajectory
+        from quadsim.commands._common import load_trajectory
 
         traj = load_trajectory(args.from_csv)
     if _gl.backend() not in _gl.BACKENDS:  # before mujoco's import, which fails on it less clearly

@@ -9,7 +9,7 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from quadsim.cli import add_config_args
+    from quadsim.commands._common import add_config_args
 
     p = sub.add_parser(
         "view", help="fly an engagement live in MuJoCo's viewer (needs a display)",
@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from quadsim.cli import UserError
+    from quadsim.errors import UserError
 
     for name, v in (("speed", args.speed), ("max-wall-s", args.max_wall_s)):
         if v is not None and not (math.isfinite(v) and v > 0):
