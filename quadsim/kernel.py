@@ -389,7 +389,7 @@ def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, wind_w, mocap_pos, m
 
 @njit(cache=True, inline="always")
 def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd, icpt, miss, qpos, i, idx,  # noqa: ANN001
-             wind_w):
+             wind_w, wrench):
     """One row of the trajectory (quadsim.layout.LOG); vectors come as tuples."""
     row[LOG.t] = t
     row[LOG.x], row[LOG.y], row[LOG.z] = pos
@@ -408,6 +408,8 @@ def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd,
     for j in range(4):
         row[LOG.rot1 + j] = qpos[i, idx[I.QPR1 + j]]
     row[LOG.wind_x], row[LOG.wind_y], row[LOG.wind_z] = wind_w
+    for j in range(6):
+        row[LOG.fx + j] = wrench[j]
 
 
 _NO_TABLE = np.zeros((1, 1, 7))
@@ -496,9 +498,15 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
                 om[j] = math.nan
 
         if do_log and k < logbuf.shape[1]:
+            bq = I_[I.BODY]
+            if status == ST.RUNNING:  # the wrench written for the coming period
+                f = xfrc[i, bq]
+                wrench = (f[0], f[1], f[2], f[3], f[4], f[5])
+            else:
+                wrench = (math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
             _log_row(logbuf[i, k], t, (x, y, z), (vx, vy, vz), (phi, theta, psi), (xt, yt, zt), om, (qw, qx, qy, qz),
                      (wp, wq, wr), (vtx, vty, vtz), yawt, (vcx, vcy, vcz), (ix, iy, iz), miss, qpos, i, I_,
-                     (s[S.WX], s[S.WY], s[S.WZ]))
+                     (s[S.WX], s[S.WY], s[S.WZ]), wrench)
     return n_run
 
 

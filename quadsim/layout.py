@@ -111,6 +111,7 @@ LOG_COLUMNS = (
     "omega1", "omega2", "omega3", "omega4", "qw", "qx", "qy", "qz", "p", "q", "r",
     "vxT", "vyT", "vzT", "yawT", "vcx", "vcy", "vcz", "xI", "yI", "zI", "miss",
     "rot1", "rot2", "rot3", "rot4", "wind_x", "wind_y", "wind_z",
+    "fx", "fy", "fz", "tx", "ty", "tz",  # the applied wrench of the period (xfrc_applied, world): disturbance + wind
 )
 LOG = layout("Log", LOG_COLUMNS)
 NCOL = len(LOG_COLUMNS)

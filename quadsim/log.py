@@ -5,13 +5,15 @@ Columns of the trajectory CSV (a header line, then one row per control step):
 
     t, x, y, z, vx, vy, vz, phi, theta, psi, xT, yT, zT, omega1, omega2, omega3, omega4,
     qw, qx, qy, qz, p, q, r, vxT, vyT, vzT, yawT, vcx, vcy, vcz, xI, yI, zI, miss, rot1, rot2, rot3, rot4,
-    wind_x, wind_y, wind_z
+    wind_x, wind_y, wind_z, fx, fy, fz, tx, ty, tz
 
 Units: s, m, m/s, rad, rad/s. (x, y, z) is point C, (xT, yT, zT) point T, all in the world frame;
 (p, q, r) are body rates; omega1..4 are signed rotor speeds (sign(Omega^2) sqrt|Omega^2|); (vcx, vcy,
 vcz) the guidance command; (xI, yI, zI) LHG's predicted intercept point (NaN for other laws); rot1..4
 the rotors' angles about their axes (for rendering); yawT the platform's heading; (wind_x, wind_y,
-wind_z) the wind at the vehicle (world, m/s).
+wind_z) the wind at the vehicle (world, m/s); (fx, fy, fz, tx, ty, tz) the force (N) and torque (N m)
+applied to the vehicle over the period, world frame (xfrc_applied: the disturbance plus the wind's
+share of the drag; NaN on the last row, where no period follows).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ _COLUMNS: list[tuple[str, str, int | None]] = [
     ("miss", "miss", None),
     *[(f"rot{j + 1}", "rotor_angle", j) for j in range(4)],
     *[(c, "wind", i) for i, c in enumerate(("wind_x", "wind_y", "wind_z"))],
+    *[(c, "wrench", i) for i, c in enumerate(("fx", "fy", "fz", "tx", "ty", "tz"))],
 ]
 CSV_COLUMNS = [c for c, _, _ in _COLUMNS]
 # The kernel writes its log rows in quadsim.layout.LOG, whose names are these columns in this order.
@@ -67,10 +70,14 @@ class Trajectory:
     miss: np.ndarray  # (T,) m, |C - T|
     rotor_angle: np.ndarray  # (T, 4) rad
     wind: np.ndarray | None = None  # (T, 3) m/s, world: the wind at the vehicle (zeros when not given)
+    wrench: np.ndarray | None = None  # (T, 6) N, N m, world: the applied force and torque of the period
+    # (xfrc_applied: the disturbance plus the wind's share of the drag; NaN at the last row, zeros when not given)
 
     def __post_init__(self) -> None:
         if self.wind is None:
             object.__setattr__(self, "wind", np.zeros((self.t.shape[0], 3)))
+        if self.wrench is None:
+            object.__setattr__(self, "wrench", np.zeros((self.t.shape[0], 6)))
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -142,7 +149,7 @@ def load_csv(path: str | Path) -> Trajectory:
         v_cmd=get(["vcx", "vcy", "vcz"]), intercept=get(["xI", "yI", "zI"]),
         miss=col["miss"] if col["miss"] is not None else np.linalg.norm(pos - pos_T, axis=1),
         rotor_angle=get([f"rot{j}" for j in range(1, 5)], 0.0),
-        wind=get(["wind_x", "wind_y", "wind_z"], 0.0),
+        wind=get(["wind_x", "wind_y", "wind_z"], 0.0), wrench=get(["fx", "fy", "fz", "tx", "ty", "tz"], 0.0),
     )
 
 
@@ -160,4 +167,5 @@ def from_table(data: np.ndarray) -> Trajectory:
         omega_b=get(["p", "q", "r"]), vel_T=get(["vxT", "vyT", "vzT"]), yaw_T=col["yawT"],
         v_cmd=get(["vcx", "vcy", "vcz"]), intercept=get(["xI", "yI", "zI"]), miss=col["miss"],
         rotor_angle=get([f"rot{j}" for j in range(1, 5)]), wind=get(["wind_x", "wind_y", "wind_z"]),
+        wrench=get(["fx", "fy", "fz", "tx", "ty", "tz"]),
     )
