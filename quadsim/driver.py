@@ -17,6 +17,7 @@ Disturbances are drawn inside the kernel from a counter-based generator keyed by
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
@@ -78,6 +79,8 @@ class Driver:
         self.runs.P[slot, P.SEEDHI], self.runs.P[slot, P.SEEDLO] = disturbance.seed_halves(cfg.sim.seed)
         if self.table_path:
             self.runs.P[slot, P.PL + scenario.PL.PATH] = PATH.table
+        elif cfg.platform.path == "table":
+            self._load_table(slot, cfg)
         self.nsub[slot] = cfg.sim.n_substeps
         if self.trajectories:
             rows = kernel.log_rows_needed(cfg)
@@ -88,6 +91,20 @@ class Driver:
                     self.runs.logbuf[:, : old.shape[1]] = old
                 self._rows = rows
             self.runs.logbuf[slot] = np.nan
+
+    def _load_table(self, slot: int, cfg: Config) -> None:
+        """The slot's own tabulated path (``platform.table_csv``) in row ``slot`` of a per-slot table
+        (nslots, K, 7), grown to the longest run loaded; the rows past a run's end repeat its last one."""
+        k = kernel.log_rows_needed(cfg)
+        tab = _tabulated(cfg.platform.table_csv, cfg.sim.control_dt_s, k)
+        old = self.runs.ptab
+        if old.shape[0] != self.n or old.shape[1] < k:
+            new = np.zeros((self.n, max(k, old.shape[1] if old.shape[0] == self.n else 1), 7))
+            if old.shape[0] == self.n:
+                new[:, : old.shape[1]] = old
+            self.runs.ptab = new
+        self.runs.ptab[slot, :k] = tab
+        self.runs.ptab[slot, k:] = tab[-1]
 
     def fill(self, slots: Iterable[int], jobs: Iterator[tuple[int, Config]], on_result: OnResult) -> None:
         """Load the next pending runs into slots (their first decision comes with the next period)."""
@@ -180,6 +197,13 @@ def slots_for(cfgs: Any, batch: int, trajectories: bool) -> int:
         rows = max(kernel.log_rows_needed(c) for c in cfgs)
         n = max(1, min(n, LOG_BYTES // (rows * NCOL * 8)))
     return n
+
+
+@functools.lru_cache(maxsize=64)
+def _tabulated(csv_path: str, dt: float, k: int) -> np.ndarray:
+    from quadsim.pathtable import path_function
+
+    return scenario.tabulate(path_function(csv_path), np.arange(k) * dt)
 
 
 def path_table(cfgs: Any, platform_fn: Any) -> np.ndarray | None:

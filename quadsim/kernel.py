@@ -86,7 +86,7 @@ def pack(cfg: Config) -> np.ndarray:
         "ACCEL": gd.accel_mps2, "NOROOT": code(NO_ROOT, gd.lhg_no_root, "guidance.lhg_no_root"),
         "STARTUP": code(STARTUP, gd.startup, "guidance.startup"), "VPE": gd.v_pe_mps, "TE": gd.t_e_s,
         "DT": sp.control_dt_s, "TMAX": sp.t_max_s, "KMAX": float(log_rows_needed(cfg)),
-        "CAPTURE": sp.capture_m, "DIVERGE": sp.divergence_m,
+        "CAPTURE": sp.capture_m, "DIVERGE": sp.divergence_m, "VMAXRUN": sp.max_speed_mps, "CRASHZ": sp.crash_z_m,
         "HOLD": float(hold_steps(dp, sp.control_dt_s)),
         "SEEDHI": seed_hi, "SEEDLO": seed_lo, "DISTON": float(dp.enabled),
         "DIST": code(DIST, dp.distribution, "disturbance.distribution"), "FMAX": dp.force_max_n,
@@ -166,13 +166,15 @@ def _observe(p, s, t, x, y, z, vx, vy, vz, wp, wq, wr, qn, miss):  # noqa: ANN00
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
     rate = math.sqrt(wp * wp + wq * wq + wr * wr)
     finite = math.isfinite(x + y + z + vx + vy + vz + wp + wq + wr + qn) and qn > 0.0
-    if not finite or math.sqrt(x * x + y * y + z * z) > p[P.DIVERGE]:
+    if not finite or math.sqrt(x * x + y * y + z * z) > p[P.DIVERGE] or speed > p[P.VMAXRUN]:
         return ST.DIVERGED, speed
     s[S.MINMISS] = min(s[S.MINMISS], miss)
     s[S.MAXSPEED] = max(s[S.MAXSPEED], speed)
     s[S.MAXRATE] = max(s[S.MAXRATE], rate)
     if miss < p[P.CAPTURE]:
         return ST.CAPTURED, speed
+    if z < p[P.CRASHZ]:  # through the ground
+        return ST.CRASHED, speed
     if t >= p[P.TMAX] - 1e-9 * p[P.DT]:
         return ST.TIMEOUT, speed
     return ST.RUNNING, speed

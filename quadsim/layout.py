@@ -55,7 +55,7 @@ ACTUATORS = layout("Actuators", params.ACTUATOR_MODES)
 INVYAW = layout("InverseYaw", params.INVERSE_YAW)
 DIST = layout("Distribution", params.DISTRIBUTIONS)
 ALLOC = layout("Allocation", params.ALLOCATIONS)
-PATH = layout("Path", (*params.PATHS, "table"))  # "table": a tabulated path (the Python API)
+PATH = layout("Path", params.PATHS)  # "table": a tabulated path (platform.table_csv, or a Python callable)
 
 # ---- P: one run's parameters ---------------------------------------------------------------------
 # The vehicle block comes first and is the whole parameter vector of the plant (quadsim.plant): the
@@ -74,7 +74,7 @@ P_NAMES = VEHICLE_NAMES + (
     "KPP", "KPI", "KSP", "KSD",  # loop gains, Eqs. 41-42 and 47-48
     "AW", "GFF", "THRUST", "FF", "ATT", "LIMITS", "VLIM", "RLIM", "TILT", "INVYAW",  # controller readings
     "LAW", "PNG", "LOS", "AERO", "SPMODE", "SPEED", "ACCEL", "NOROOT", "STARTUP", "VPE", "TE",  # guidance
-    "DT", "TMAX", "KMAX", "CAPTURE", "DIVERGE", "LHGSPD",  # simulation
+    "DT", "TMAX", "KMAX", "CAPTURE", "DIVERGE", "VMAXRUN", "CRASHZ", "LHGSPD",  # simulation
     "SEEDHI", "SEEDLO", "DISTON", "DIST", "FMAX", "QMAX", "HOLD",  # the disturbance: seed halves, law, amplitudes
     "ALLOC", "AUP", "ADN",  # allocation mode; motor lag factors exp(-dt / tau_up), exp(-dt / tau_down)
     "WON", "WMX", "WMY", "WMZ", "WSIGW", "WVMIN", "WHMIN",  # wind (quadsim.wind.pack)

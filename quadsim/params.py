@@ -210,10 +210,13 @@ class SimParams:
     t_max_s: float = 30.0  # s, timeout (ours)
     capture_m: float = PAPER_CAPTURE  # m, the run ends when the miss distance drops below this (Sec. 8)
     divergence_m: float = 1e4  # m, |position| beyond which the run is declared diverged (ours)
+    max_speed_mps: float = 100.0  # m/s, a speed beyond which the run is declared diverged (ours)
+    crash_z_m: float = -0.5  # m, C below this height has gone through the ground (the floor is z = 0): crashed
 
     def __post_init__(self) -> None:
         _positive("sim", dt_s=self.dt_s, control_dt_s=self.control_dt_s, t_max_s=self.t_max_s,
-                  capture_m=self.capture_m, divergence_m=self.divergence_m)
+                  capture_m=self.capture_m, divergence_m=self.divergence_m, max_speed_mps=self.max_speed_mps)
+        _finite("sim", crash_z_m=self.crash_z_m)
         _choice("sim", "integrator", self.integrator, INTEGRATORS)
         if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and 0 <= self.seed <= SEED_MAX):
             raise ValueError(f"sim.seed = {self.seed!r}: must be an integer from 0 to 2^63 - 1 = {SEED_MAX}")
@@ -251,7 +254,7 @@ def _nonneg(owner: str, **values: float) -> None:
             raise ValueError(f"{owner}.{name} = {v!r}: must be a finite number >= 0")
 
 
-PATHS = ("racetrack", "line", "circle", "static")
+PATHS = ("racetrack", "line", "circle", "static", "table")
 LAWS = ("bpg", "lhg", "pn")
 LOS_READINGS = ("coherent", "literal", "swapped")
 AERO_ANGLE_READINGS = ("none", "actual", "commanded")
@@ -272,7 +275,7 @@ LHG_SPEEDS = ("current", "design")
 class PlatformParams:
     """The moving land platform (Sec. 5, Eqs. 23-24, Fig. 2)."""
 
-    path: str = "racetrack"  # racetrack | line | circle | static
+    path: str = "racetrack"  # racetrack | line | circle | static | table (platform.table_csv)
     speed_kmh: float = 30.0  # km/h, v_T (Table 2 uses 10, 20, 30)
     start_m: tuple[float, float, float] = PAPER_START_SEC8  # m, T_0; the racetrack is translated there
     heading_deg: float = -90.0  # deg from +x towards +y: direction of travel at T_0 (gamma_t, Eq. 2)
@@ -280,9 +283,18 @@ class PlatformParams:
     track_rho_m: float = PAPER_TRACK_RHO  # m, rho; also the circle's radius
     track_d_m: float = PAPER_TRACK_D  # m, D (only where the start is "eq23")
     pi: float = math.pi  # the value of pi in Eqs. 2 and 24 (the paper prints 3.14)
+    table_csv: str = ""  # path of a CSV with columns t, x, y, z (s, m) for path = "table" (quadsim.pathtable)
 
     def __post_init__(self) -> None:
         _choice("platform", "path", self.path, PATHS)
+        if not isinstance(self.table_csv, str):
+            raise ValueError(f"platform.table_csv = {self.table_csv!r}: must be a path (a string)")
+        if self.path == "table":
+            if not self.table_csv:
+                raise ValueError('platform.path = "table": needs platform.table_csv = PATH.csv (columns t, x, y, z)')
+            from quadsim.pathtable import load
+
+            load(self.table_csv)  # a missing or malformed table is the user's mistake, named now
         _nonneg("platform", speed_kmh=self.speed_kmh)
         _finite("platform", heading_deg=self.heading_deg)
         _positive("platform", track_h_m=self.track_h_m, track_rho_m=self.track_rho_m, pi=self.pi)

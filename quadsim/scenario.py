@@ -11,8 +11,9 @@ Paths (``platform.path``):
 - ``line``: constant velocity along ``heading_deg``.
 - ``circle``: radius rho, counter-clockwise, starting at T_0 heading along ``heading_deg``.
 - ``static``: T stays at T_0.
-- a user-supplied callable ``f(t) -> (pos (T, 3), vel (T, 3))`` through the Python API: it is
-  tabulated at every control step before the run (:func:`tabulate`).
+- ``table``: the CSV of ``platform.table_csv`` (columns t, x, y, z; quadsim.pathtable), interpolated;
+- a user-supplied callable ``f(t) -> (pos (T, 3), vel (T, 3))`` through the Python API (``sim.run``,
+  ``run_many``, sweeps). Both are tabulated at every control step before the run (:func:`tabulate`).
 
 Speeds are km/h at the config edge (``platform.speed_kmh``) and m/s here.
 """
@@ -117,6 +118,10 @@ def platform_state(t: np.ndarray, pp: PlatformParams) -> tuple[np.ndarray, np.nd
     (gamma_t of Eq. 2).
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
+    fn = path_function(pp)
+    if fn is not None:
+        tab = tabulate(fn, t)
+        return tab[:, 0:3], tab[:, 3:6], tab[:, 6]
     out = np.empty((t.shape[0], 7))
     _platform_many(t, platform_vector(pp), out)
     return out[:, 0:3], out[:, 3:6], out[:, 6]
@@ -127,6 +132,15 @@ def racetrack_times(pp: PlatformParams) -> tuple[float, float]:
     v = pp.speed_mps
     t1 = (pp.track_h_m - 2 * pp.track_rho_m) / v
     return t1, t1 + pp.pi * pp.track_rho_m / v
+
+
+def path_function(pp: PlatformParams) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None:
+    """The tabulated path of ``platform.path = "table"`` (quadsim.pathtable), else None (a built-in path)."""
+    if pp.path != "table":
+        return None
+    from quadsim.pathtable import path_function as table_fn
+
+    return table_fn(pp.table_csv)
 
 
 def tabulate(fn: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], t: np.ndarray) -> np.ndarray:

@@ -26,7 +26,9 @@ class Status(IntEnum):
     RUNNING = 0
     CAPTURED = 1  # miss distance below sim.capture_m (Eq. 5)
     TIMEOUT = 2  # sim.t_max_s reached
-    DIVERGED = 3  # non-finite state, |C| beyond sim.divergence_m, or a MuJoCo warning
+    DIVERGED = 3  # non-finite state, |C| beyond sim.divergence_m, a speed beyond sim.max_speed_mps, or a
+    # MuJoCo warning
+    CRASHED = 4  # C went through the ground: below sim.crash_z_m
     ERROR = 99  # the run could not be set up or MuJoCo failed it (the record's ``error`` says why)
 
     @property
@@ -44,7 +46,8 @@ class Status(IntEnum):
 # The codes as a namedtuple constant, for compiled code (numba folds a global tuple; it cannot compare
 # a float with an IntEnum member).
 ST = namedtuple("St", [s.name for s in Status])(*[int(s) for s in Status])
-RESULT_STATUSES = tuple(s.label for s in (Status.CAPTURED, Status.TIMEOUT, Status.DIVERGED, Status.ERROR))
+RESULT_STATUSES = tuple(s.label for s in (Status.CAPTURED, Status.TIMEOUT, Status.DIVERGED, Status.CRASHED,
+                                          Status.ERROR))
 
 
 class Metric(NamedTuple):

@@ -65,6 +65,7 @@ def run(cfg: Config, log: bool = True,
     P = kernel.pack(cfg)[None]
     kmax = kernel.log_rows_needed(cfg)
     ptab = None
+    platform_fn = platform_fn or scenario.path_function(cfg.platform)
     if platform_fn is not None:
         ptab = scenario.tabulate(platform_fn, np.arange(kmax) * cfg.sim.control_dt_s)[None]
         P[0, P_.PL + scenario.PL.PATH] = PATH.table

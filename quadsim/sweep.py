@@ -176,8 +176,8 @@ _WATCHDOG: list[int] = []  # the pid a worker's watchdog watches (started once p
 
 
 def run_chunk(flats: Sequence[dict[str, Any]], backend: str, batch: int, nthread: int = 1,
-              tag: int | None = None, parent_pid: int | None = None, queue_name: str | None = None
-              ) -> list[dict[str, Any]]:
+              tag: int | None = None, parent_pid: int | None = None, queue_name: str | None = None,
+              platform_fn: Callable | None = None) -> list[dict[str, Any]]:
     """A task: run these configs through :func:`quadsim.batch.run_many`; the records, in order.
 
     Runs in pool and Dask workers, which never touch the store. With ``tag``, the records of runs
@@ -197,7 +197,8 @@ def run_chunk(flats: Sequence[dict[str, Any]], backend: str, batch: int, nthread
     sender = _Sender(put) if tag is not None and put is not None else None
     try:
         return run_many(list(flats), backend, batch=max(1, min(int(batch), len(flats))), nthread=nthread,
-                        on_result=None if sender is None else lambda i, rec: sender.add((tag, i, rec)))
+                        on_result=None if sender is None else lambda i, rec: sender.add((tag, i, rec)),
+                        platform_fn=platform_fn)
     finally:
         if sender is not None:
             sender.close()  # what it did not send comes back with the task's result
@@ -359,7 +360,7 @@ def pending_runs(runs: Sequence[Run], store_path: str | Path) -> tuple[list[Run]
 def run_sweep(runs: Sequence[Run], store_path: str | Path, *, backend: str = "engine", grid_keys: Sequence[str] = (),
               workers: int | None = None, batch: int = 1024, scheduler: str | None = None,
               chunk: int | None = None, progress: bool | None = None,
-              on_chunk: Callable[[int], None] | None = None) -> SweepReport:
+              on_chunk: Callable[[int], None] | None = None, platform_fn: Callable | None = None) -> SweepReport:
     """Run the runs the store does not hold yet, committing finished runs by count and by time.
 
     Parameters
@@ -376,6 +377,10 @@ def run_sweep(runs: Sequence[Run], store_path: str | Path, *, backend: str = "en
         so that every worker gets several).
     progress : tqdm bar on stderr; None: only when stderr is a terminal.
     on_chunk : called with the number of runs written after each transaction (tests use it).
+    platform_fn : a Python path ``f(t) -> (pos (T, 3), vel (T, 3))`` flown by every run instead of
+        ``platform.path`` (as :func:`quadsim.batch.run_many`); it must be picklable (a module-level
+        function) for pool and Dask workers. The store keys runs by their config, not by the function:
+        give each path its own store.
 
     Finished runs are committed when ``chunk`` of them wait or the oldest has waited
     :data:`COMMIT_AFTER_S` (pool and Dask workers stream their records as runs end), so a killed
@@ -409,11 +414,11 @@ def run_sweep(runs: Sequence[Run], store_path: str | Path, *, backend: str = "en
         try:
             if todo:
                 if scheduler:
-                    _run_dask(todo, committer, backend, batch, scheduler, workers, chunk)
+                    _run_dask(todo, committer, backend, batch, scheduler, workers, chunk, platform_fn)
                 elif workers is not None and workers > 1:
-                    _run_pool(todo, committer, backend, batch, workers, chunk)
+                    _run_pool(todo, committer, backend, batch, workers, chunk, platform_fn)
                 else:
-                    run_many([r.flat for r in todo], backend, batch=batch,
+                    run_many([r.flat for r in todo], backend, batch=batch, platform_fn=platform_fn,
                              on_result=lambda i, rec: committer.add([(todo[i], rec)]))
         finally:
             try:
@@ -459,7 +464,7 @@ def _drain(get: Callable[[], list[Any]]) -> list[tuple[int, int, dict[str, Any]]
 
 
 def _run_pool(todo: list[Run], committer: _Committer, backend: str, batch: int, workers: int,
-              chunk: int | None) -> None:
+              chunk: int | None, platform_fn: Callable | None = None) -> None:
     import multiprocessing as mp
     import queue as queue_mod
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -480,7 +485,7 @@ def _run_pool(todo: list[Run], committer: _Committer, backend: str, batch: int, 
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init,
                              initargs=(os.getpid(), q))
     try:
-        futs = {ex.submit(run_chunk, [r.flat for r in t], backend, batch, 1, tag): tag
+        futs = {ex.submit(run_chunk, [r.flat for r in t], backend, batch, 1, tag, platform_fn=platform_fn): tag
                 for tag, t in enumerate(tasks.tasks)}
         pending = set(futs)
         while pending:
@@ -507,7 +512,7 @@ def _stop_pool(ex: Any) -> None:
 
 
 def _run_dask(todo: list[Run], committer: _Committer, backend: str, batch: int, scheduler: str,
-              workers: int | None, chunk: int | None) -> None:
+              workers: int | None, chunk: int | None, platform_fn: Callable | None = None) -> None:
     try:
         from dask.distributed import Client, LocalCluster, Queue, wait
     except ImportError:  # pragma: no cover - dask is the "cluster" extra
@@ -533,7 +538,7 @@ def _run_dask(todo: list[Run], committer: _Committer, backend: str, batch: int, 
         name = f"quadsim-sweep-{uuid.uuid4().hex}"
         q = Queue(name, client=client)
         parent = os.getpid() if cluster is not None else None  # a remote cluster's workers are not ours
-        futs = {client.submit(run_chunk, [r.flat for r in t], backend, batch, 1, tag, parent, name,
+        futs = {client.submit(run_chunk, [r.flat for r in t], backend, batch, 1, tag, parent, name, platform_fn,
                               pure=False): tag for tag, t in enumerate(tasks.tasks)}
         pending = set(futs)
 

@@ -17,9 +17,9 @@ def test_layouts_are_dense_and_unique() -> None:
 
 
 def test_code_tables_follow_the_allowed_values() -> None:
-    assert layout.LAW._fields == params.LAWS
+    assert layout.LAW._fields == (*params.LAWS, "external")  # external: a code for quadsim.envs, not a key
     assert layout.LIMITS._fields == params.LIMIT_READINGS
-    assert layout.PATH._fields[:-1] == params.PATHS and layout.PATH.table == len(params.PATHS)
+    assert layout.PATH._fields == params.PATHS and layout.PATH.table == params.PATHS.index("table")
     assert layout.code(layout.LAW, "lhg", "guidance.law") == 1.0
     with pytest.raises(ValueError, match="guidance.law = 'x': must be one of bpg | lhg | pn"):
         layout.code(layout.LAW, "x", "guidance.law")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from quadsim.params import PlatformParams
+from quadsim import scenario
 from quadsim.scenario import platform_state, racetrack_times, tabulate
 
 SPEEDS = [10.0, 20.0, 30.0, 72.0]
@@ -85,3 +86,39 @@ def test_tabulate_user_path() -> None:
     np.testing.assert_allclose(rows[:, 6], math.atan2(2, 1))
     with pytest.raises(ValueError, match="non-finite"):
         tabulate(lambda tt: (np.full((len(tt), 3), np.nan), np.zeros((len(tt), 3))), t)
+
+
+def _write_table(path, t, pos) -> None:
+    np.savetxt(path, np.column_stack([t, pos]), delimiter=",", header="t,x,y,z", comments="")
+
+
+def test_a_table_path_is_flown_as_the_path_it_samples(tmp_path) -> None:
+    # a line at 5 m/s sampled every 50 ms: the table's T and v_T equal the line's (exact for a line:
+    # linear interpolation and central differences of a linear function), so the runs are the same
+    from quadsim import config, sim
+
+    t = np.arange(0.0, 40.0, 0.05)
+    line = config.build({"platform.path": "line", "platform.speed_kmh": 18.0, "platform.heading_deg": 0.0,
+                         "platform.start_m": [20.0, 5.0, 2.0], "sim.t_max_s": 8.0, "disturbance.enabled": False})
+    pos, vel, _ = scenario.platform_state(t, line.platform)
+    _write_table(tmp_path / "p.csv", t, pos)
+    table = config.replace(line, **{"platform.path": "table", "platform.table_csv": str(tmp_path / "p.csv")})
+    p2, v2, _ = scenario.platform_state(t[:-1] + 0.025, table.platform)
+    p1, v1, _ = scenario.platform_state(t[:-1] + 0.025, line.platform)
+    np.testing.assert_allclose(p2, p1, atol=1e-9)
+    np.testing.assert_allclose(v2, v1, atol=1e-9)
+    a, b = sim.run(line, log=False).metrics, sim.run(table, log=False).metrics
+    assert a["status"] == b["status"] == "captured"
+    assert abs(a["t_final_s"] - b["t_final_s"]) <= line.sim.control_dt_s
+
+
+def test_a_bad_table_is_the_users_mistake(tmp_path) -> None:
+    from quadsim import config
+    from quadsim.errors import ConfigError
+
+    (tmp_path / "bad.csv").write_text("t,x,y\n0,1,2\n1,2,3\n")
+    (tmp_path / "back.csv").write_text("t,x,y,z\n0,0,0,0\n1,1,1,1\n0.5,2,2,2\n")
+    for csv, words in (("", "needs platform.table_csv"), (str(tmp_path / "none.csv"), "No such file"),
+                       (str(tmp_path / "bad.csv"), "no column 'z'"), (str(tmp_path / "back.csv"), "increase")):
+        with pytest.raises(ConfigError, match=words):
+            config.build({"platform.path": "table", "platform.table_csv": csv})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -174,3 +175,19 @@ def test_user_path_equals_the_builtin_one() -> None:
     c = sim.run(cfg, platform_fn=lambda t: (np.column_stack([60 + 0 * t, 0 * t, 2 + 0 * t]), np.zeros((len(t), 3))))
     assert not np.array_equal(a.traj.pos, c.traj.pos)
     np.testing.assert_allclose(c.traj.pos_T[:, 0], 60.0)
+
+
+def test_honest_outcomes_crashed_and_too_fast() -> None:
+    # a vehicle without thrust falls through the floor: crashed when C is below sim.crash_z_m; a run
+    # beyond sim.max_speed_mps is diverged, not a timeout
+    fall = config.build({"quad.actuators": "physical", "quad.omega_min_radps": 0.0, "sim.t_max_s": 3.0,
+                         "disturbance.enabled": False, "platform.start_m": [50.0, 50.0, -30.0],
+                         "platform.path": "static"})  # the platform below the ground: the vehicle dives
+    r = sim.run(fall)
+    assert r.status == "crashed"
+    z = r.traj.pos[:, 2]
+    assert z[-1] < -0.5 <= z[-2]  # it ended at the first step below the floor's margin
+    fast = config.replace(fall, **{"sim.max_speed_mps": 3.0})
+    r = sim.run(fast)
+    speed = np.linalg.norm(r.traj.vel, axis=1)
+    assert r.status == "diverged" and speed[-1] > 3.0 >= speed[:-1].max()
