@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from quadsim.params import PlatformParams
 from quadsim import scenario
+from quadsim.params import PlatformParams
 from quadsim.scenario import platform_state, racetrack_times, tabulate
 
 SPEEDS = [10.0, 20.0, 30.0, 72.0]
