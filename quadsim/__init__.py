@@ -1,4 +1,27 @@
-"""quadsim: guidance and control of a quadrotor towards a moving land platform, on MuJoCo."""
+"""quadsim: guidance and control of a quadrotor towards a moving land platform, on MuJoCo.
+
+The Python API (docs/api.md has a page per task; every name below has a docstring with an example)::
+
+    import quadsim
+
+    cfg = quadsim.build_config({"guidance.law": "bpg", "platform.speed_kmh": 20})   # a Config
+    cfg = quadsim.load_config("my.toml", preset="x500", sets=["sim.seed=3"])        # the CLI's layers
+    res = quadsim.run(cfg)                       # RunResult(status, metrics, traj)
+    recs = quadsim.run_many([cfg, ...], backend="analytic")        # batched, one record per config
+    rep = quadsim.sweep("spec.toml", "runs.sqlite")                # a resumable sweep
+    quadsim.crosscheck()                         # the engine against the analytic models
+    quadsim.render(res, "run.mp4", cfg)          # a video
+    quadsim.plot(res.traj, "figures/")           # the paper's figures
+    traj = quadsim.Trajectory                    # the log's type; quadsim.load_trajectory(path.csv)
+    quadsim.Status.CAPTURED                      # outcomes
+
+Names are loaded on first use, so ``import quadsim`` stays light (the command line imports it first).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 from quadsim import (
     _cache,  # noqa: F401  - numba's cache keyed on quadsim's source (before numba loads)
@@ -6,3 +29,37 @@ from quadsim import (
 )
 
 __version__ = "0.1.0"
+
+# public name -> (module, attribute); a module attribute of None is the (callable) module itself
+_API: dict[str, tuple[str, str | None]] = {
+    "Config": ("quadsim.config", "Config"),
+    "build_config": ("quadsim.config", "build"),
+    "load_config": ("quadsim.config", "load_config"),
+    "run": ("quadsim.sim", "run"),
+    "RunResult": ("quadsim.sim", "RunResult"),
+    "run_many": ("quadsim.batch", "run_many"),
+    "sweep": ("quadsim.sweep", None),
+    "Trajectory": ("quadsim.log", "Trajectory"),
+    "load_trajectory": ("quadsim.log", "load_csv"),
+    "save_trajectory": ("quadsim.log", "save_csv"),
+    "crosscheck": ("quadsim.crosscheck", None),
+    "render": ("quadsim.render", None),
+    "plot": ("quadsim.plots", "plot_run"),
+    "Status": ("quadsim.schema", "Status"),
+    "METRICS": ("quadsim.schema", "METRICS"),
+    "PRESETS": ("quadsim.presets", "PRESETS"),
+}
+__all__ = sorted(_API) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        mod, attr = _API[name]
+    except KeyError:
+        raise AttributeError(f"module 'quadsim' has no attribute {name!r}") from None
+    m = importlib.import_module(mod)
+    return m if attr is None else getattr(m, attr)
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_API))

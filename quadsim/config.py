@@ -201,7 +201,14 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def build(overrides: dict[str, Any] | None = None) -> Config:
-    """A Config from dotted overrides on top of the defaults; ConfigError for any bad key or value."""
+    """A Config from dotted overrides on top of the defaults; ConfigError for any bad key or value.
+
+    Example
+    -------
+    >>> from quadsim import build_config
+    >>> build_config({"guidance.law": "bpg", "platform.speed_kmh": 20}).guidance.law
+    'bpg'
+    """
     overrides = dict(overrides or {})
     per: dict[str, dict[str, Any]] = {s: {} for s in SECTIONS}
     for key, value in overrides.items():
@@ -268,3 +275,21 @@ def replace(cfg: Config, **dotted: Any) -> Config:
     flat = to_flat(cfg)
     flat.update(dotted)
     return build(flat)
+
+
+def load_config(path: str | Path | None = None, preset: str | None = None, sets: list[str] | None = None,
+                **overrides: Any) -> Config:
+    """A Config from the command line's layers: defaults < ``path`` (TOML) < ``preset`` < ``sets``
+    (``"key=value"`` strings, values read as TOML) < ``overrides`` (dotted keys with ``__`` for ``.``).
+
+    ConfigError (a ValueError, one line naming the key, the value and what is allowed) on a mistake.
+
+    Example
+    -------
+    >>> from quadsim import load_config
+    >>> cfg = load_config(preset="x500", sets=["platform.speed_kmh=10"], sim__seed=3)
+    >>> cfg.quad.mass_kg, cfg.platform.speed_kmh, cfg.sim.seed
+    (2.0, 10.0, 3)
+    """
+    cfg = resolve(None if path is None else str(path), preset, list(sets or []))
+    return replace(cfg, **{k.replace("__", "."): v for k, v in overrides.items()}) if overrides else cfg

@@ -22,8 +22,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from quadsim import _callable, engine
 from quadsim import config as qconfig
-from quadsim import engine
 from quadsim.config import Config, ConfigError
 from quadsim.mixer import ctrl_from_speeds, rotor_speeds
 from quadsim.model import build_model, hover_state
@@ -183,6 +183,13 @@ def run_crosscheck(cfg: Config | None = None, perturb: dict[str, Any] | None = N
     Returns
     -------
     dict with ``pass`` (engine vs exact model within :func:`bounds`) and the figures of docs/crosscheck.md.
+
+    Example
+    -------
+    >>> import quadsim
+    >>> r = quadsim.crosscheck()
+    >>> r["pass"], r["engine_vs_newton_euler_pos_m"] < 1e-9
+    (True, True)
     """
     cfg = cfg or Config()
     perturb = dict(perturb or {})
@@ -337,3 +344,6 @@ def tilt_table_markdown(rows: list[dict[str, float]]) -> str:
                      f"{r['engine_vs_newton_euler_pos_m']:.1e} | {r['gyro_tilt_deg']:.1f} | "
                      f"{r['gyro_pos_m']:.3g} | {r['gyro_att_deg']:.3g} |")
     return "\n".join(lines) + "\n"
+
+
+_callable.install(__name__, run_crosscheck)  # quadsim.crosscheck(cfg) runs the check

@@ -53,7 +53,15 @@ if tuple(CSV_COLUMNS) != LOG_COLUMNS:  # pragma: no cover - a layout edit withou
 
 @dataclass(frozen=True, slots=True)
 class Trajectory:
-    """One run's logged history, (T, ...) arrays in SI units (module docstring)."""
+    """One run's logged history, (T, ...) arrays in SI units (module docstring).
+
+    Example
+    -------
+    >>> import quadsim
+    >>> traj = quadsim.run(quadsim.build_config({"sim.t_max_s": 0.5})).traj
+    >>> traj.pos.shape, float(traj.t[1])
+    ((501, 3), 0.001)
+    """
 
     t: np.ndarray  # (T,) s
     pos: np.ndarray  # (T, 3) m, point C, world

@@ -209,6 +209,12 @@ def plot_run(traj: Trajectory, outdir: str | Path, *, label: str = "", prefix: s
     Returns
     -------
     The paths written, in the order of ``which``.
+
+    Example
+    -------
+    >>> import quadsim
+    >>> res = quadsim.run(quadsim.build_config({"sim.t_max_s": 1.0}))
+    >>> paths = quadsim.plot(res.traj, "figures/")  # doctest: +SKIP
     """
     unknown = [w for w in which if w not in FIGURES]
     if unknown:

@@ -20,7 +20,14 @@ from typing import Any, NamedTuple
 
 
 class Status(IntEnum):
-    """A run's outcome (value: the code in the kernel's state row; label: the text everywhere else)."""
+    """A run's outcome (value: the code in the kernel's state row; label: the text everywhere else).
+
+    Example
+    -------
+    >>> from quadsim import Status
+    >>> Status.from_label("captured") is Status.CAPTURED, Status.CRASHED.label
+    (True, 'crashed')
+    """
 
     IDLE = -1  # a batch slot without a run (never a run's result)
     RUNNING = 0

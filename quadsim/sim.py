@@ -57,6 +57,13 @@ def run(cfg: Config, log: bool = True,
     Returns
     -------
     RunResult(status, metrics, traj).
+
+    Example
+    -------
+    >>> import quadsim
+    >>> res = quadsim.run(quadsim.build_config({"platform.path": "line", "disturbance.enabled": False}))
+    >>> res.status, round(res.metrics["t_final_s"], 2) > 0
+    ('captured', True)
     """
     check_run_bounds(cfg, logging=log)
     t0 = time.perf_counter()

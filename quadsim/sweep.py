@@ -40,7 +40,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from quadsim import config
+from quadsim import _callable, config
 from quadsim.batch import BACKENDS, run_many
 from quadsim.config import ConfigError
 from quadsim.store import Store, run_id, versions
@@ -580,3 +580,32 @@ def _close_dask(client: Any, cluster: Any, quiet: bool = False) -> None:
     except Exception:  # noqa: BLE001 - after an interrupt a close that fails has nothing left to keep
         if not quiet:
             raise
+
+
+def sweep(spec: str | Path | dict[str, Any], store: str | Path, *, backend: str = "engine", **kw: Any) -> SweepReport:
+    """Run a sweep spec into a store (the Python form of ``quadsim sweep SPEC.toml --store RUNS.sqlite``).
+
+    Parameters
+    ----------
+    spec : a spec TOML path, or its tables as a dict (``{"base": {...}, "grid": {...}, "seeds": K}``).
+    store : the SQLite results file (created if missing; rerun to resume).
+    backend : ``"engine"`` | ``"analytic"``.
+    **kw : the options of :func:`run_sweep` (``workers``, ``batch``, ``scheduler``, ``chunk``,
+        ``platform_fn``, ...).
+
+    Returns the :class:`SweepReport`; read the runs with :func:`quadsim.sweep_report.summarize` or export
+    them with ``quadsim export``.
+
+    Example
+    -------
+    >>> import quadsim
+    >>> rep = quadsim.sweep({"base": {"sim.t_max_s": 0.2}, "grid": {"guidance.law": ["bpg", "lhg"]}},
+    ...                     "/tmp/quadsim-doctest.sqlite", backend="analytic")  # doctest: +SKIP
+    >>> rep.total  # doctest: +SKIP
+    2
+    """
+    sp = load_spec(spec) if isinstance(spec, str | Path) else parse_spec(dict(spec), "<dict>")
+    return run_sweep(expand(sp), store, backend=backend, grid_keys=list(sp.grid), **kw)
+
+
+_callable.install(__name__, sweep)

@@ -52,3 +52,8 @@ __all__ = ["Annotations", "CAMERAS", "CameraTrack", "DEFAULTS", "EGL_PACKAGES", 
            "camera_track", "decimate", "egl_status", "frame_times", "install_hint", "law_label", "lines",
            "platform_track", "project", "render_log", "render_run", "render_video", "road",
            "sample_states", "simplify", "spheres", "synthetic_trajectory", "video_format"]
+
+from quadsim import _callable  # noqa: E402 - the package is callable: quadsim.render(run, "out.mp4")
+from quadsim.render.compose import render_file  # noqa: E402
+
+_callable.install(__name__, render_file)

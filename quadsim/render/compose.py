@@ -186,4 +186,32 @@ def render_log(cfg: Any, out: str | Path, *, traj: Trajectory, status: str = "",
     return stats
 
 
+def render_file(run: Any, out: str | Path, cfg: Any = None, **kw: Any) -> dict[str, Any]:
+    """Render a run to an MP4 or GIF (the Python form of ``quadsim render``): ``quadsim.render(...)``.
+
+    Parameters
+    ----------
+    run : a :class:`quadsim.sim.RunResult` (from ``quadsim.run(cfg)``), or a :class:`Trajectory`.
+    out : ``*.mp4`` or ``*.gif``.
+    cfg : the run's config (for the scene, the HUD and the platform's road); None: the defaults.
+    **kw : camera, width, height, fps, speed, hold_s, msaa, title, progress (:func:`render_log`).
+
+    Returns the render's statistics (frames, seconds, sizes).
+
+    Example
+    -------
+    >>> import quadsim
+    >>> cfg = quadsim.build_config({"sim.t_max_s": 2.0})
+    >>> quadsim.render(quadsim.run(cfg), "run.mp4", cfg)  # doctest: +SKIP
+    """
+    from quadsim.config import Config
+
+    traj = getattr(run, "traj", run)
+    if traj is None:
+        raise ValueError("render: the run has no trajectory (run it with log=True)")
+    status = getattr(run, "status", "")
+    return render_log(cfg if cfg is not None else Config(), out, traj=traj, status=status,
+                      replay=cfg is None, **kw)
+
+
 render_run = render_log  # the name quadsim.demo calls; it draws the log it is given (``traj`` is required)
