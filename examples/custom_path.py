@@ -21,7 +21,8 @@ def main() -> None:
     a = args(__doc__)
     cfg = quadsim.build_config({"guidance.law": "lhg", "sim.t_max_s": 20.0 if a.quick else 30.0})
     res = quadsim.run(cfg, platform_fn=figure_eight)
-    print(f"Python path: {res.status} at t_F = {res.metrics['t_final_s']} s, min miss {res.metrics['min_miss_m']:.3f} m")
+    m = res.metrics
+    print(f"Python path: {res.status} at t_F = {m['t_final_s']} s, min miss {m['min_miss_m']:.3f} m")
 
     # the same path as a table (t, x, y, z) that the command line can fly: platform.path = "table"
     t = np.arange(0.0, 60.0, 0.02)
