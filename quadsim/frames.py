@@ -20,13 +20,25 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def euler321_sc_from_quat_s(w: float, x: float, y: float, z: float
-                            ) -> tuple[float, float, float, float, float, float, float]:
-    """(phi, theta, psi, sin phi, cos phi, sin theta, cos theta) of a unit quaternion (3-2-1).
+def euler321_angles_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """(phi, theta, psi) of a unit quaternion (3-2-1), rad."""
+    r31 = 2.0 * (x * z - w * y)
+    r32 = 2.0 * (w * x + y * z)
+    r33 = 1.0 - 2.0 * (x * x + y * y)
+    sth = -r31
+    if sth > 1.0:
+        sth = 1.0
+    elif sth < -1.0:
+        sth = -1.0
+    return math.atan2(r32, r33), math.asin(sth), math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
-    The sines and cosines come from the rotation matrix (R31 = -s(theta), R32 = c(theta) s(phi),
-    R33 = c(theta) c(phi)), not from trigonometric calls: the compiled loop needs them every step.
-    """
+
+@njit(cache=True, inline="always")
+def euler321_sc_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """(sin phi, cos phi, sin theta, cos theta) of a unit quaternion (3-2-1) from the rotation matrix
+    (R31 = -s(theta), R32 = c(theta) s(phi), R33 = c(theta) c(phi)), without trigonometric calls (the
+    compiled loop needs them every step); at theta = +-90 deg, where phi is not defined, those of
+    :func:`euler321_angles_s`'s phi."""
     r31 = 2.0 * (x * z - w * y)
     r32 = 2.0 * (w * x + y * z)
     r33 = 1.0 - 2.0 * (x * x + y * y)
@@ -36,13 +48,18 @@ def euler321_sc_from_quat_s(w: float, x: float, y: float, z: float
     elif sth < -1.0:
         sth = -1.0
     cth = math.sqrt(r32 * r32 + r33 * r33)
-    phi = math.atan2(r32, r33)
-    theta = math.asin(sth)
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     if cth > 1e-12:
-        sph, cph = r32 / cth, r33 / cth
-    else:
-        sph, cph = math.sin(phi), math.cos(phi)
+        return r32 / cth, r33 / cth, sth, cth
+    phi = math.atan2(r32, r33)
+    return math.sin(phi), math.cos(phi), sth, cth
+
+
+@njit(cache=True, inline="always")
+def euler321_sc_from_quat_s(w: float, x: float, y: float, z: float
+                            ) -> tuple[float, float, float, float, float, float, float]:
+    """(phi, theta, psi, sin phi, cos phi, sin theta, cos theta) of a unit quaternion (3-2-1)."""
+    phi, theta, psi = euler321_angles_s(w, x, y, z)
+    sph, cph, sth, cth = euler321_sc_s(w, x, y, z)
     return phi, theta, psi, sph, cph, sth, cth
 
 

@@ -464,7 +464,12 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
         status, speed = _observe(p, s, t, x, y, z, vx, vy, vz, wp, wq, wr, qn, miss)
         if status != ST.DIVERGED:
             qw, qx, qy, qz = qw / qn, qx / qn, qy / qn, qz / qn
-        phi, theta, psi, sphi, cphi, sth, cth = frames.euler321_sc_from_quat_s(qw, qx, qy, qz)
+        sphi, cphi, sth, cth = frames.euler321_sc_s(qw, qx, qy, qz)
+        # the Euler angles themselves only where a stage or the log reads them (three transcendental calls)
+        phi = theta = psi = math.nan
+        if do_log or p[P.ATT] != ATT.exact or p[P.INVYAW] == INVYAW.actual or (
+                p[P.LAW] == LAW.bpg and p[P.AERO] != AERO.none):
+            phi, theta, psi = frames.euler321_angles_s(qw, qx, qy, qz)
 
         vcx = vcy = vcz = math.nan
         ix = iy = iz = math.nan
