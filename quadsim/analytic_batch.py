@@ -95,6 +95,21 @@ def _normalised(qw, qx, qy, qz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _stage(P, i, im, ijx, ijy, ijz, q0, v0, w0, g, e, a, d, wrench, fw, tw, hz):  # noqa: ANN001, ANN201, N803
+    """One RK4 stage at X0 + g K_prev (K_prev = (e, a, d): dq/dt, dv/dt, domega/dt of the stage before):
+    the stage's (v, omega) and its derivatives (dq/dt, dv/dt, domega/dt). The stage quaternion is left
+    unnormalised (the accelerations use its normalised rotation, as MuJoCo's kinematics do)."""
+    qw, qx, qy, qz = q0[0] + g * e[0], q0[1] + g * e[1], q0[2] + g * e[2], q0[3] + g * e[3]
+    vx, vy, vz = v0[0] + g * a[0], v0[1] + g * a[1], v0[2] + g * a[2]
+    wx, wy, wz = w0[0] + g * d[0], w0[1] + g * d[1], w0[2] + g * d[2]
+    ew, ex, ey, ez = plant.quat_dot_s(qw, qx, qy, qz, wx, wy, wz)
+    ax, ay, az, dx, dy, dz = plant.accel_s(P, i, im, ijx, ijy, ijz, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz,
+                                           wrench[0], wrench[1], wrench[2], wrench[3], fw[0], fw[1], fw[2],
+                                           tw[0], tw[1], tw[2], hz)
+    return (vx, vy, vz), (wx, wy, wz), (ew, ex, ey, ez), (ax, ay, az), (dx, dy, dz)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, I, h):
     """One classical RK4 step of h seconds of row i, in place (module docstring): Omega_j = om*, the
     vehicle's applied world force and torque (fx, fy, fz, twx, twy, twz). Returns 1 for a MuJoCo-style
@@ -128,31 +143,19 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
                                           wx0, wy0, wz0, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     if _bad(a1x) or _bad(a1y) or _bad(a1z) or _bad(d1x) or _bad(d1y) or _bad(d1z):
         warn = 1
-    # stage 2 at X0 + (h/2) K1
+    # stages 2, 3, 4 at X0 + (h/2) K1, X0 + (h/2) K2, X0 + h K3
+    q0, v0, w0 = (qw0, qx0, qy0, qz0), (vx0, vy0, vz0), (wx0, wy0, wz0)
+    wrench, fw, tw = (thrust, tx, ty, tz), (fx, fy, fz), (twx, twy, twz)
     g = 0.5 * h
-    qw, qx, qy, qz = qw0 + g * e1w, qx0 + g * e1x, qy0 + g * e1y, qz0 + g * e1z
-    vx2, vy2, vz2 = vx0 + g * a1x, vy0 + g * a1y, vz0 + g * a1z
-    wx2, wy2, wz2 = wx0 + g * d1x, wy0 + g * d1y, wz0 + g * d1z
-    e2w, e2x, e2y, e2z = plant.quat_dot_s(qw, qx, qy, qz, wx2, wy2, wz2)
-    a2x, a2y, a2z, d2x, d2y, d2z = plant.accel_s(P, i, im, ijx, ijy, ijz,
-                                          qw, qx, qy, qz, vx2, vy2, vz2,
-                                          wx2, wy2, wz2, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
-    # stage 3 at X0 + (h/2) K2
-    qw, qx, qy, qz = qw0 + g * e2w, qx0 + g * e2x, qy0 + g * e2y, qz0 + g * e2z
-    vx3, vy3, vz3 = vx0 + g * a2x, vy0 + g * a2y, vz0 + g * a2z
-    wx3, wy3, wz3 = wx0 + g * d2x, wy0 + g * d2y, wz0 + g * d2z
-    e3w, e3x, e3y, e3z = plant.quat_dot_s(qw, qx, qy, qz, wx3, wy3, wz3)
-    a3x, a3y, a3z, d3x, d3y, d3z = plant.accel_s(P, i, im, ijx, ijy, ijz,
-                                          qw, qx, qy, qz, vx3, vy3, vz3,
-                                          wx3, wy3, wz3, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
-    # stage 4 at X0 + h K3
-    qw, qx, qy, qz = qw0 + h * e3w, qx0 + h * e3x, qy0 + h * e3y, qz0 + h * e3z
-    vx4, vy4, vz4 = vx0 + h * a3x, vy0 + h * a3y, vz0 + h * a3z
-    wx4, wy4, wz4 = wx0 + h * d3x, wy0 + h * d3y, wz0 + h * d3z
-    e4w, e4x, e4y, e4z = plant.quat_dot_s(qw, qx, qy, qz, wx4, wy4, wz4)
-    a4x, a4y, a4z, d4x, d4y, d4z = plant.accel_s(P, i, im, ijx, ijy, ijz,
-                                          qw, qx, qy, qz, vx4, vy4, vz4,
-                                          wx4, wy4, wz4, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
+    (vx2, vy2, vz2), (wx2, wy2, wz2), (e2w, e2x, e2y, e2z), (a2x, a2y, a2z), (d2x, d2y, d2z) = _stage(
+        P, i, im, ijx, ijy, ijz, q0, v0, w0, g, (e1w, e1x, e1y, e1z), (a1x, a1y, a1z), (d1x, d1y, d1z),
+        wrench, fw, tw, hz)
+    (vx3, vy3, vz3), (wx3, wy3, wz3), (e3w, e3x, e3y, e3z), (a3x, a3y, a3z), (d3x, d3y, d3z) = _stage(
+        P, i, im, ijx, ijy, ijz, q0, v0, w0, g, (e2w, e2x, e2y, e2z), (a2x, a2y, a2z), (d2x, d2y, d2z),
+        wrench, fw, tw, hz)
+    (vx4, vy4, vz4), (wx4, wy4, wz4), (e4w, e4x, e4y, e4z), (a4x, a4y, a4z), (d4x, d4y, d4z) = _stage(
+        P, i, im, ijx, ijy, ijz, q0, v0, w0, h, (e3w, e3x, e3y, e3z), (a3x, a3y, a3z), (d3x, d3y, d3z),
+        wrench, fw, tw, hz)
 
     s = h / 6.0
     qpos[i, qa] = x0 + s * (vx0 + 2.0 * vx2 + 2.0 * vx3 + vx4)

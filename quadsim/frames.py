@@ -20,16 +20,20 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def euler321_angles_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """(phi, theta, psi) of a unit quaternion (3-2-1), rad."""
-    r31 = 2.0 * (x * z - w * y)
-    r32 = 2.0 * (w * x + y * z)
-    r33 = 1.0 - 2.0 * (x * x + y * y)
-    sth = -r31
+def _row3_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """(R32, R33, sin theta = -R31 clamped to [-1, 1]) of a unit quaternion's rotation matrix."""
+    sth = -2.0 * (x * z - w * y)
     if sth > 1.0:
         sth = 1.0
     elif sth < -1.0:
         sth = -1.0
+    return 2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y), sth
+
+
+@njit(cache=True, inline="always")
+def euler321_angles_s(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """(phi, theta, psi) of a unit quaternion (3-2-1), rad."""
+    r32, r33, sth = _row3_s(w, x, y, z)
     return math.atan2(r32, r33), math.asin(sth), math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
@@ -39,14 +43,7 @@ def euler321_sc_s(w: float, x: float, y: float, z: float) -> tuple[float, float,
     (R31 = -s(theta), R32 = c(theta) s(phi), R33 = c(theta) c(phi)), without trigonometric calls (the
     compiled loop needs them every step); at theta = +-90 deg, where phi is not defined, those of
     :func:`euler321_angles_s`'s phi."""
-    r31 = 2.0 * (x * z - w * y)
-    r32 = 2.0 * (w * x + y * z)
-    r33 = 1.0 - 2.0 * (x * x + y * y)
-    sth = -r31
-    if sth > 1.0:
-        sth = 1.0
-    elif sth < -1.0:
-        sth = -1.0
+    r32, r33, sth = _row3_s(w, x, y, z)
     cth = math.sqrt(r32 * r32 + r33 * r33)
     if cth > 1e-12:
         return r32 / cth, r33 / cth, sth, cth

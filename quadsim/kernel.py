@@ -161,6 +161,20 @@ def _platform(p, k, t, ptab, i):  # noqa: ANN001
 
 
 @njit(cache=True, inline="always")
+def read_state(p, qpos, qvel, i, qa, va):  # noqa: ANN001, ANN201
+    """Row i's engine state as the decision reads it: (x, y, z, qw, qx, qy, qz, |q|, vx, vy, vz, p, q, r),
+    after the ``control.limits = "state"`` reading has clipped the velocities (quadsim.envs reads it too)."""
+    if p[P.LIMITS] == LIMITS.state:
+        ctl.state_limits_s(qvel, i, va, p[P.VLIM], p[P.RLIM])
+    x, y, z = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
+    qw, qx, qy, qz = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
+    qn = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    vx, vy, vz = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
+    wp, wq, wr = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
+    return x, y, z, qw, qx, qy, qz, qn, vx, vy, vz, wp, wq, wr
+
+
+@njit(cache=True, inline="always")
 def _observe(p, s, t, x, y, z, vx, vy, vz, wp, wq, wr, qn, miss):  # noqa: ANN001
     """The run's status at this decision (metrics of a finite state recorded in s)."""
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -451,13 +465,7 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
             continue
         dt = p[P.DT]
         t = k * dt
-        if p[P.LIMITS] == LIMITS.state:
-            ctl.state_limits_s(qvel, i, va, p[P.VLIM], p[P.RLIM])
-        x, y, z = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
-        qw, qx, qy, qz = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
-        qn = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        vx, vy, vz = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
-        wp, wq, wr = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
+        x, y, z, qw, qx, qy, qz, qn, vx, vy, vz, wp, wq, wr = read_state(p, qpos, qvel, i, qa, va)
         xt, yt, zt, vtx, vty, vtz, yawt = _platform(p, k, t, ptab, i)
         rx, ry, rz = xt - x, yt - y, zt - z
         miss = math.sqrt(rx * rx + ry * ry + rz * rz)

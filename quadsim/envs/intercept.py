@@ -67,10 +67,9 @@ from gymnasium.vector.utils import batch_space
 from numba import njit
 
 from quadsim import config as config_mod
-from quadsim import control as ctl
 from quadsim import disturbance, engine, kernel, loop, scenario, schema
 from quadsim.config import Config
-from quadsim.layout import LAW, LIMITS, I, P, S
+from quadsim.layout import LAW, I, P, S
 from quadsim.schema import ST, Status
 
 OBS_NAMES = ("dx", "dy", "dz", "dvx", "dvy", "dvz", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "p", "q", "r")
@@ -87,13 +86,8 @@ def _observe_rows(P_, S_, qpos, qvel, I_, ptab, obs, miss):  # noqa: N803
         p = P_[i]
         k = int(S_[i, S.K])
         t = k * p[P.DT]
-        if p[P.LIMITS] == LIMITS.state:  # what the kernel's decision does first (idempotent)
-            ctl.state_limits_s(qvel, i, va, p[P.VLIM], p[P.RLIM])
-        x, y, z = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
-        qw, qx, qy, qz = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
-        qn = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        vx, vy, vz = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
-        wp, wq, wr = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
+        # what the kernel's decision reads first (the "state" limits clip: idempotent)
+        x, y, z, qw, qx, qy, qz, qn, vx, vy, vz, wp, wq, wr = kernel.read_state(p, qpos, qvel, i, qa, va)
         xt, yt, zt, vtx, vty, vtz, _yaw = kernel._platform(p, k, t, ptab, i)
         rx, ry, rz = xt - x, yt - y, zt - z
         d = math.sqrt(rx * rx + ry * ry + rz * rz)
