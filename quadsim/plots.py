@@ -22,7 +22,8 @@ drawn solid, computed from the logged body rates with the 3-2-1 kinematics of
 :mod:`quadsim.frames`. The body rates (p, q, r) are drawn dashed beside them, so that either reading
 can be compared with the paper.
 
-:func:`plot_table2` draws BPG against LHG at the three platform speeds (``quadsim table2 --plot``).
+:func:`plot_table2` draws BPG against LHG at the three platform speeds (``quadsim table2 --plot``);
+:func:`plot_table2_seeds` the distributions over seeds (``quadsim table2 --seeds N --plot``).
 
 Only ``matplotlib.figure.Figure`` and the Agg canvas are used, never pyplot. This needs no display, leaves
 the user's backend alone and is thread-safe. Units on the axes: m, s, m/s, deg, deg/s, rad/s.
@@ -30,7 +31,10 @@ the user's backend alone and is thread-safe. Units on the axes: m, s, m/s, deg, 
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -57,8 +61,19 @@ def _figure(figsize: tuple[float, float] = FIGSIZE) -> Figure:
 
 
 def _save(fig: Figure, path: Path, dpi: int) -> Path:
+    """Write atomically: a temporary PNG beside ``path``, fsync, rename (a failure leaves the old file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, dpi=dpi, format="png")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
     return path
 
 
@@ -313,6 +328,57 @@ def plot_table2(runs: Iterable[Any], outdir: str | Path, *, prefix: str = "table
     return written
 
 
+def plot_table2_seeds(rows: Sequence[Mapping[str, Any]], records: Sequence[Sequence[Mapping[str, Any]]],
+                      outdir: str | Path, *, prefix: str = "table2_seeds_", dpi: int = DPI) -> list[Path]:
+    """Draw Table 2's distributions over seeds with the paper's values marked (``table2 --seeds N --plot``).
+
+    Parameters
+    ----------
+    rows : the six rows of :func:`quadsim.table2.run_table2_seeds` (``law``, ``speed_kmh``,
+        ``capture_rate``, ``paper_t_final_s``, ``paper_max_speed_mps``).
+    records : per row, its runs' records (``status``, ``t_final_s``, ``max_speed_mps``).
+    outdir : folder, created if needed.
+
+    Returns
+    -------
+    Paths written: ``{prefix}distributions.png``, two panels (engagement duration t_F in s and maximum
+    speed in m/s of the captured runs), one violin per configuration with its median, the paper's
+    value as a black bar, and the capture rate above each violin.
+    """
+    if not rows or len(rows) != len(records):
+        raise ValueError("plot_table2_seeds: need one list of records per row")
+    fig = _figure((10.0, 4.4))
+    labels = [f"{r['law']} {r['speed_kmh']:g}" for r in rows]
+    x = np.arange(1, len(rows) + 1)
+    for n, (key, paper_key, ylabel) in enumerate((("t_final_s", "paper_t_final_s", "t_F (s)"),
+                                                  ("max_speed_mps", "paper_max_speed_mps", "max speed (m/s)"))):
+        ax = fig.add_subplot(1, 2, n + 1)
+        for i, (row, recs) in enumerate(zip(rows, records, strict=True)):
+            vals = np.array([_num(r.get(key)) for r in recs if r.get("status") == "captured"], dtype=float)
+            vals = vals[np.isfinite(vals)]
+            colour = LAW_STYLE.get(str(row["law"]).upper(), {}).get("color", "tab:gray")
+            if vals.size > 1 and np.ptp(vals) > 0:
+                parts = ax.violinplot([vals], positions=[x[i]], widths=0.8, showmedians=True,
+                                      showextrema=False)
+                for body in parts["bodies"]:
+                    body.set_facecolor(colour)
+                    body.set_alpha(0.5)
+            elif vals.size:
+                ax.plot([x[i]] * vals.size, vals, "o", color=colour, ms=4)
+            ax.plot(x[i], _num(row.get(paper_key)), "k_", ms=22, mew=2.5,
+                    label="paper" if i == 0 else None)
+            if n == 0:
+                ax.annotate(f"{100 * _num(row.get('capture_rate')):.0f} %", (x[i], 1.0),
+                            xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=7)
+        ax.set_xticks(x, labels, fontsize=8)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=7, loc="upper left")
+    fig.suptitle(f"Table 2 over {len(records[0])} seeds: captured runs (violins, median bar), the paper "
+                 "(black), capture rate on top", fontsize=9)
+    return [_save(fig, Path(outdir) / f"{prefix}distributions.png", dpi)]
+
+
 def _num(v: Any) -> float:
     try:
         return float(v) if v is not None else math.nan
@@ -320,4 +386,4 @@ def _num(v: Any) -> float:
         return math.nan
 
 
-__all__ = ["FIGURES", "euler_rates", "figure", "plot_run", "plot_table2"]
+__all__ = ["FIGURES", "euler_rates", "figure", "plot_run", "plot_table2", "plot_table2_seeds"]

@@ -28,7 +28,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "control.feedforward": "difference",
         "control.attitude_model": "paper",
         "control.limits": "state",
-        "control.tilt_max_deg": 90.0,
+        "control.tilt_max_deg": 180.0,
     },
     # scripts/fit_table2.py: the greedy search from "coherent" ends here (score 0.232 against 0.333
     # for coherent); the search from "paper-literal" never leaves score 1.0 (no run captured).

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from collections.abc import Sequence
 from typing import Any
+
+import numpy as np
 
 from quadsim import config
 from quadsim.config import Config
@@ -62,4 +67,144 @@ def format_table(rows: list[dict[str, Any]], preset: str) -> str:
         lines.append(f"| {r['conf']} | {r['law']} | {r['speed_kmh']} | {r['status']} | {f(r['t_final_s'])} | "
                      f"{r['paper_t_final_s']:.3f} | {f(dt, '+.3f')} | {f(r['max_speed_mps'])} | "
                      f"{r['paper_max_speed_mps']:.3f} | {f(dv, '+.3f')} | {f(r['min_miss_m'], '.4f')} |")
+    return "\n".join(lines) + "\n"
+
+
+# --- Table 2 over seeds (quadsim table2 --seeds N) -------------------------------------------------
+
+SEED_FIELDS = ("capture_rate", "t_final_s_mean", "t_final_s_std", "t_final_s_p05", "t_final_s_p50",
+               "t_final_s_p95", "max_speed_mps_p50", "paper_t_final_percentile")
+WILSON_Z = 1.959963984540054  # the two-sided 95 % normal quantile
+
+
+def wilson_interval(k: int, n: int, z: float = WILSON_Z) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n (95 % for the default z).
+
+    Closed form: (p + z²/2n ± z sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n), p = k/n. Unlike p ± z sqrt(p(1-p)/n)
+    it stays inside [0, 1] and does not collapse to a point at k = 0 or k = n.
+    """
+    if n <= 0 or not 0 <= k <= n:
+        raise ValueError(f"wilson_interval: need 0 <= k <= n, n >= 1 (got k = {k}, n = {n})")
+    p = k / n
+    z2 = z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def percentile_of(values: Sequence[float], x: float) -> float | None:
+    """Where ``x`` sits in ``values``, in percent: 100 (#below + #equal / 2) / n (mid-rank); None if empty.
+
+    0 means every value is above ``x`` (the paper's run was faster than every seed), 100 that every
+    value is below it; a value equal to ``x`` counts half, so x inside a run of ties sits at its middle.
+    """
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return None
+    return float(100.0 * (np.count_nonzero(v < x) + 0.5 * np.count_nonzero(v == x)) / v.size)
+
+
+def seed_summary(records: Sequence[dict[str, Any]], paper_t_final_s: float) -> dict[str, Any]:
+    """The distribution fields of one configuration over its seeds (:data:`SEED_FIELDS`).
+
+    ``capture_rate`` is over all runs; the t_F statistics, the median max speed and the paper's
+    percentile are over the captured runs only (a run that is not captured has no t_F), None when
+    none was captured. ``t_final_s_std`` is the sample standard deviation (ddof = 1; None below two
+    captured runs); the percentiles are numpy's (linear interpolation).
+    """
+    n = len(records)
+    if n == 0:
+        raise ValueError("seed_summary: no records")
+    cap = [r for r in records if r["status"] == "captured" and r.get("t_final_s") is not None]
+    t = np.array([r["t_final_s"] for r in cap], dtype=float)
+    v = np.array([r["max_speed_mps"] for r in cap], dtype=float)
+    out: dict[str, Any] = {"capture_rate": len(cap) / n}
+    if len(cap) == 0:
+        out.update({k: None for k in SEED_FIELDS[1:]})
+        return out
+    p05, p50, p95 = np.percentile(t, [5, 50, 95])
+    out.update({
+        "t_final_s_mean": float(t.mean()),
+        "t_final_s_std": float(t.std(ddof=1)) if len(t) > 1 else None,
+        "t_final_s_p05": float(p05), "t_final_s_p50": float(p50), "t_final_s_p95": float(p95),
+        "max_speed_mps_p50": float(np.median(v)),
+        "paper_t_final_percentile": percentile_of(t, paper_t_final_s),
+    })
+    return out
+
+
+def _with_seed(cfg: Config, seed: int) -> Config:
+    # dataclasses.replace keeps every other field and re-runs SimParams' checks
+    return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, seed=seed))
+
+
+def seed_configs(confs: Sequence[tuple[str, Config]], seeds: Sequence[int]) -> list[Config]:
+    """Every configuration under every seed, configuration-major: index = conf * len(seeds) + seed's index."""
+    return [_with_seed(cfg, s) for _, cfg in confs for s in seeds]
+
+
+def run_table2_seeds(preset: str | None = None, n: int = 100, backend: str = "engine",
+                     sets: list[str] | None = None, config_file: str | None = None, *,
+                     batch: int = 1024) -> tuple[list[dict[str, Any]], list[list[dict[str, Any]]]]:
+    """Table 2 over seeds 0..n-1: each configuration's distribution beside the paper's values.
+
+    Parameters
+    ----------
+    preset, sets, config_file : as :func:`run_table2` (``sim.seed`` from them is replaced by 0..n-1).
+    n : number of seeds (>= 1).
+    backend : ``"engine"`` (MuJoCo's Batch) or ``"analytic"``, for :func:`quadsim.batch.run_many`;
+        all 6 n runs go in one call (one model group, since only speed, law and seed differ).
+    batch : slots stepped together.
+
+    Returns
+    -------
+    rows : six dicts in the paper's order, with every field of :func:`run_table2`'s rows (those of
+        seed 0's run on ``backend``) and the fields of :func:`seed_summary`.
+    records : per configuration, the n run records (:func:`quadsim.batch.run_many`) in seed order.
+    """
+    from quadsim.batch import run_many
+
+    if not (isinstance(n, int) and not isinstance(n, bool) and n >= 1):
+        raise ValueError(f"--seeds {n!r}: must be an integer >= 1")
+    confs = table2_configs(preset, sets, config_file)
+    seeds = list(range(n))
+    recs = run_many(seed_configs(confs, seeds), backend=backend, batch=batch)
+    rows, per = [], []
+    for c, ((label, _), (v, law)) in enumerate(zip(confs, [(v, law) for v in SPEEDS_KMH for law in LAWS],
+                                                   strict=True)):
+        mine = recs[c * n:(c + 1) * n]
+        m = mine[0]
+        paper_t, paper_v = PAPER_TABLE2[(v, law)]
+        row = {
+            "conf": c + 1, "label": label, "law": law, "speed_kmh": v,
+            "t_final_s": m.get("t_final_s"), "max_speed_mps": m.get("max_speed_mps"),
+            "min_miss_m": m.get("min_miss_m"), "miss_m": m.get("miss_m"), "energy_j": m.get("energy_j"),
+            "max_rate_radps": m.get("max_rate_radps"), "status": m["status"],
+            "paper_t_final_s": paper_t, "paper_max_speed_mps": paper_v,
+        }
+        row.update(seed_summary(mine, paper_t))
+        rows.append(row)
+        per.append(mine)
+    return rows, per
+
+
+def format_seeds_table(rows: list[dict[str, Any]], preset: str, n: int, backend: str) -> str:
+    """The distributions as a markdown table (t_F over captured runs; capture rate with Wilson 95 %)."""
+    def f(v: float | None, fmt: str = ".2f") -> str:
+        return "-" if v is None else format(v, fmt)
+
+    lines = [f"Table 2 over seeds 0..{n - 1}, preset {preset}, backend {backend}", "",
+             "| conf | law | v_T km/h | captured (95 % CI) | t_F mean s | std s | p05 s | p50 s | p95 s | "
+             "paper t_F s | paper pct | max speed p50 m/s | paper m/s |",
+             "|---:|:---|---:|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        k = round(r["capture_rate"] * n)
+        lo, hi = wilson_interval(k, n)
+        lines.append(
+            f"| {r['conf']} | {r['law']} | {r['speed_kmh']} | {k}/{n} = {100 * r['capture_rate']:.0f} % "
+            f"({100 * lo:.0f}-{100 * hi:.0f} %) | {f(r['t_final_s_mean'])} | {f(r['t_final_s_std'])} | "
+            f"{f(r['t_final_s_p05'])} | {f(r['t_final_s_p50'])} | {f(r['t_final_s_p95'])} | "
+            f"{r['paper_t_final_s']:.2f} | {f(r['paper_t_final_percentile'], '.0f')} | "
+            f"{f(r['max_speed_mps_p50'], '.1f')} | {r['paper_max_speed_mps']:.1f} |")
+    lines += ["", "t_F statistics, max speed and the paper's percentile (mid-rank) are over the captured runs."]
     return "\n".join(lines) + "\n"

@@ -34,3 +34,113 @@ def test_coherent_captures_every_configuration() -> None:
 
     rows, _ = run_table2("coherent")
     assert all(r["status"] == "captured" for r in rows)
+
+
+# --- Table 2 over seeds -----------------------------------------------------------------------------
+
+TODAY_FIELDS = {"conf", "label", "law", "speed_kmh", "t_final_s", "max_speed_mps", "min_miss_m", "miss_m",
+                "energy_j", "max_rate_radps", "status", "paper_t_final_s", "paper_max_speed_mps"}
+SEED_FIELDS = {"capture_rate", "t_final_s_mean", "t_final_s_std", "t_final_s_p05", "t_final_s_p50",
+               "t_final_s_p95", "max_speed_mps_p50", "paper_t_final_percentile"}
+Z95 = 1.959963984540054
+
+
+def _wilson(k: int, n: int) -> tuple[float, float]:
+    # the closed form, written out again here so that the test does not call the code it checks
+    p = k / n
+    c = (p + Z95 ** 2 / (2 * n)) / (1 + Z95 ** 2 / n)
+    h = Z95 / (1 + Z95 ** 2 / n) * (p * (1 - p) / n + Z95 ** 2 / (4 * n ** 2)) ** 0.5
+    return c - h, c + h
+
+
+@pytest.mark.slow  # two analytic Table 2s over 4 seeds and a figure: ~10 s on a loaded machine
+def test_table2_seeds_json_equals_an_independent_computation(tmp_path) -> None:
+    """`table2 --seeds 4 --backend analytic --json --plot`: every new field from run_many's records by numpy."""
+    import numpy as np
+
+    from quadsim import config
+    from quadsim.batch import run_many
+
+    r = subprocess.run([sys.executable, "-m", "quadsim.cli", "table2", "--seeds", "4", "--backend", "analytic",
+                        "--json", "--plot", str(tmp_path / "fig")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert (out["preset"], out["seeds"], out["backend"]) == ("coherent", 4, "analytic")
+    assert (tmp_path / "fig" / "table2_seeds_distributions.png").stat().st_size > 10_000
+    assert not [p for p in (tmp_path / "fig").iterdir() if p.name.startswith(".")]  # no temporary left
+    rows = out["rows"]
+    for row in rows:
+        assert set(row) == TODAY_FIELDS | SEED_FIELDS  # every field of today's rows, and exactly the new ones
+        v, law = row["speed_kmh"], row["law"]
+        cfgs = [config.build({"platform.speed_kmh": float(v), "guidance.law": law.lower(), "sim.seed": s})
+                for s in range(4)]
+        recs = run_many(cfgs, backend="analytic")
+        cap = [x for x in recs if x["status"] == "captured"]
+        assert row["capture_rate"] == len(cap) / 4
+        assert row["status"] == recs[0]["status"] and row["t_final_s"] == recs[0]["t_final_s"]  # seed 0's run
+        assert cap, "coherent captures at least one of four seeds in every configuration"
+        t = np.array([x["t_final_s"] for x in cap])
+        # same runs, same numpy: equal to rounding only (1e-12 relative)
+        np.testing.assert_allclose([row["t_final_s_p05"], row["t_final_s_p50"], row["t_final_s_p95"]],
+                                   np.percentile(t, [5, 50, 95]), rtol=1e-12)
+        np.testing.assert_allclose(row["t_final_s_mean"], t.mean(), rtol=1e-12)
+        if len(t) > 1:
+            np.testing.assert_allclose(row["t_final_s_std"], t.std(ddof=1), rtol=1e-12)
+        np.testing.assert_allclose(row["max_speed_mps_p50"], np.median([x["max_speed_mps"] for x in cap]),
+                                   rtol=1e-12)
+        pt = PAPER_TABLE2[(v, law)][0]
+        assert row["paper_t_final_percentile"] == 100 * ((t < pt).sum() + 0.5 * (t == pt).sum()) / len(t)
+
+
+@pytest.mark.slow  # three CLI processes
+def test_table2_seeds_text_and_user_errors(tmp_path) -> None:
+    from quadsim.table2 import format_seeds_table, wilson_interval
+
+    rows = [{"conf": 1, "law": "BPG", "speed_kmh": 10, "capture_rate": 0.75, "t_final_s_mean": 7.0,
+             "t_final_s_std": 1.0, "t_final_s_p05": 6.0, "t_final_s_p50": 7.0, "t_final_s_p95": 8.0,
+             "paper_t_final_s": 6.516, "paper_t_final_percentile": 12.5, "max_speed_mps_p50": 19.0,
+             "paper_max_speed_mps": 25.981}]
+    lo, hi = wilson_interval(3, 4)
+    assert f"3/4 = 75 % ({100 * lo:.0f}-{100 * hi:.0f} %)" in format_seeds_table(rows, "coherent", 4, "engine")
+    for argv, needle in ((["--seeds", "0"], "--seeds 0"), (["--backend", "analytic"], "--backend analytic")):
+        r = subprocess.run([sys.executable, "-m", "quadsim.cli", "table2", *argv], capture_output=True,
+                           text=True, timeout=60)
+        assert r.returncode == 2 and needle in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    r = subprocess.run([sys.executable, "-m", "quadsim.cli", "table2", "--seeds", "1", "--backend", "analytic",
+                        "--plot", str(blocker / "sub")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "--plot" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_wilson_interval_closed_form() -> None:
+    import numpy as np
+
+    from quadsim.table2 import wilson_interval
+
+    # k = 0 and k = n: the bounds are n / (n + z^2) away from the ends (the closed form at p = 0, 1)
+    np.testing.assert_allclose(wilson_interval(0, 4), (0.0, Z95 ** 2 / (4 + Z95 ** 2)), atol=1e-15)
+    np.testing.assert_allclose(wilson_interval(4, 4), (4 / (4 + Z95 ** 2), 1.0), rtol=1e-15)
+    # a textbook value: 5 of 10 gives 0.2366-0.7634 (Newcombe 1998, Table I, to 4 places)
+    np.testing.assert_allclose(wilson_interval(5, 10), (0.2366, 0.7634), atol=5e-5)
+    for k, n in ((1, 7), (63, 64), (30, 100)):
+        np.testing.assert_allclose(wilson_interval(k, n), _wilson(k, n), rtol=1e-14)
+
+
+def test_paper_percentile_on_a_hand_made_distribution() -> None:
+    from quadsim.table2 import percentile_of, seed_summary
+
+    v = [4.0, 5.0, 6.0, 7.0]
+    assert percentile_of(v, 5.5) == 50.0  # two of four below
+    assert percentile_of(v, 5.0) == 37.5  # one below, one tie counted half
+    assert percentile_of(v, 3.0) == 0.0 and percentile_of(v, 8.0) == 100.0
+    assert percentile_of([], 1.0) is None
+    recs = [{"status": "captured", "t_final_s": t, "max_speed_mps": 10 + t} for t in v] + [
+        {"status": "timeout", "t_final_s": None, "max_speed_mps": 99.0}]
+    s = seed_summary(recs, 6.516)
+    assert s["capture_rate"] == 0.8
+    assert s["paper_t_final_percentile"] == 75.0  # over the captured runs: 4, 5, 6 below 6.516
+    assert s["max_speed_mps_p50"] == 15.5  # the timeout's 99 m/s is not a captured run
+    assert s["t_final_s_p50"] == 5.5 and abs(s["t_final_s_std"] - (5 / 3) ** 0.5) < 1e-15
+    none = seed_summary([{"status": "timeout", "t_final_s": None, "max_speed_mps": 1.0}], 6.516)
+    assert none["capture_rate"] == 0.0 and none["t_final_s_p50"] is None and none["paper_t_final_percentile"] is None
