@@ -30,11 +30,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "control.limits": "state",
         "control.tilt_max_deg": 180.0,
     },
-    # scripts/fit_table2.py: the greedy search from "coherent" ends here (score 0.232 against 0.333
-    # for coherent); the search from "paper-literal" never leaves score 1.0 (no run captured).
+    # scripts/fit_table2.py over seeds 0..63 (analytic backend): the greedy search from "coherent" ends
+    # here, score 0.290 [0.268, 0.313] (bootstrap 95 % over seeds) against 0.350 for coherent;
+    # docs/paper-notes.md, docs/readings.md.
     "paper-best-fit": {
-        "guidance.lhg_speed": "current",
         "control.limits": "state",
+        "guidance.speed_mode": "measured",
+        "guidance.lhg_speed": "current",
     },
 }
 
