@@ -31,7 +31,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "control.tilt_max_deg": 180.0,
     },
     # scripts/fit_table2.py over seeds 0..63 (analytic backend): the greedy search from "coherent" ends
-    # here, score 0.290 [0.268, 0.313] (bootstrap 95 % over seeds) against 0.350 for coherent;
+    # here, score 0.290 [0.280, 0.301] (bootstrap 95 % over seeds) against 0.402 [0.384, 0.421] for
+    # coherent; paper-literal captures nothing (score 1.0);
     # docs/paper-notes.md, docs/readings.md.
     "paper-best-fit": {
         "control.limits": "state",

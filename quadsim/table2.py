@@ -40,16 +40,21 @@ def run_table2(preset: str | None = None, sets: list[str] | None = None, config_
     for (label, cfg), (v, law) in zip(table2_configs(preset, sets, config_file),
                                       [(v, law) for v in SPEEDS_KMH for law in LAWS], strict=True):
         res = sim.run(cfg, log=keep_trajectories)
-        m = res.metrics
-        paper_t, paper_v = PAPER_TABLE2[(v, law)]
-        rows.append({
-            "conf": len(rows) + 1, "label": label, "law": law, "speed_kmh": v,
-            "t_final_s": m["t_final_s"], "max_speed_mps": m["max_speed_mps"], "min_miss_m": m["min_miss_m"],
-            "miss_m": m["miss_m"], "energy_j": m["energy_j"], "max_rate_radps": m["max_rate_radps"],
-            "status": m["status"], "paper_t_final_s": paper_t, "paper_max_speed_mps": paper_v,
-        })
+        rows.append(table2_row(len(rows) + 1, label, law, v, res.metrics))
         trajs.append(res.traj)
     return rows, trajs
+
+
+def table2_row(conf: int, label: str, law: str, v: int, m: dict[str, Any]) -> dict[str, Any]:
+    """One row of Table 2 from a run's metrics ``m`` (a :func:`quadsim.sim.run` or run_many record)."""
+    paper_t, paper_v = PAPER_TABLE2[(v, law)]
+    return {
+        "conf": conf, "label": label, "law": law, "speed_kmh": v,
+        "t_final_s": m.get("t_final_s"), "max_speed_mps": m.get("max_speed_mps"),
+        "min_miss_m": m.get("min_miss_m"), "miss_m": m.get("miss_m"), "energy_j": m.get("energy_j"),
+        "max_rate_radps": m.get("max_rate_radps"), "status": m["status"],
+        "paper_t_final_s": paper_t, "paper_max_speed_mps": paper_v,
+    }
 
 
 def format_table(rows: list[dict[str, Any]], preset: str) -> str:
@@ -173,16 +178,8 @@ def run_table2_seeds(preset: str | None = None, n: int = 100, backend: str = "en
     for c, ((label, _), (v, law)) in enumerate(zip(confs, [(v, law) for v in SPEEDS_KMH for law in LAWS],
                                                    strict=True)):
         mine = recs[c * n:(c + 1) * n]
-        m = mine[0]
-        paper_t, paper_v = PAPER_TABLE2[(v, law)]
-        row = {
-            "conf": c + 1, "label": label, "law": law, "speed_kmh": v,
-            "t_final_s": m.get("t_final_s"), "max_speed_mps": m.get("max_speed_mps"),
-            "min_miss_m": m.get("min_miss_m"), "miss_m": m.get("miss_m"), "energy_j": m.get("energy_j"),
-            "max_rate_radps": m.get("max_rate_radps"), "status": m["status"],
-            "paper_t_final_s": paper_t, "paper_max_speed_mps": paper_v,
-        }
-        row.update(seed_summary(mine, paper_t))
+        row = table2_row(c + 1, label, law, v, mine[0])  # today's fields: seed 0's run
+        row.update(seed_summary(mine, row["paper_t_final_s"]))
         rows.append(row)
         per.append(mine)
     return rows, per

@@ -38,8 +38,14 @@ def test_coherent_captures_every_configuration() -> None:
 
 # --- Table 2 over seeds -----------------------------------------------------------------------------
 
-TODAY_FIELDS = {"conf", "label", "law", "speed_kmh", "t_final_s", "max_speed_mps", "min_miss_m", "miss_m",
-                "energy_j", "max_rate_radps", "status", "paper_t_final_s", "paper_max_speed_mps"}
+def _today_fields() -> set[str]:
+    # the fields of a row of `quadsim table2` without --seeds (run_table2 builds its rows with table2_row)
+    from quadsim.batch import METRIC_KEYS
+    from quadsim.table2 import table2_row
+
+    return set(table2_row(1, "conf1_bpg_10kmh", "BPG", 10, {k: None for k in METRIC_KEYS}))
+
+
 SEED_FIELDS = {"capture_rate", "t_final_s_mean", "t_final_s_std", "t_final_s_p05", "t_final_s_p50",
                "t_final_s_p95", "max_speed_mps_p50", "paper_t_final_percentile"}
 Z95 = 1.959963984540054
@@ -70,7 +76,9 @@ def test_table2_seeds_json_equals_an_independent_computation(tmp_path) -> None:
     assert not [p for p in (tmp_path / "fig").iterdir() if p.name.startswith(".")]  # no temporary left
     rows = out["rows"]
     for row in rows:
-        assert set(row) == TODAY_FIELDS | SEED_FIELDS  # every field of today's rows, and exactly the new ones
+        assert set(row) == _today_fields() | SEED_FIELDS
+        assert {"conf", "label", "law", "speed_kmh", "t_final_s", "max_speed_mps", "min_miss_m", "miss_m",
+                "energy_j", "max_rate_radps", "status", "paper_t_final_s", "paper_max_speed_mps"} <= set(row)  # every field of today's rows, and exactly the new ones
         v, law = row["speed_kmh"], row["law"]
         cfgs = [config.build({"platform.speed_kmh": float(v), "guidance.law": law.lower(), "sim.seed": s})
                 for s in range(4)]
