@@ -363,6 +363,7 @@ def plot_table2_seeds(rows: Sequence[Mapping[str, Any]], records: Sequence[Seque
                 for body in parts["bodies"]:
                     body.set_facecolor(colour)
                     body.set_alpha(0.5)
+                parts["cmedians"].set_color(colour)
             elif vals.size:
                 ax.plot([x[i]] * vals.size, vals, "o", color=colour, ms=4)
             ax.plot(x[i], _num(row.get(paper_key)), "k_", ms=22, mew=2.5,
