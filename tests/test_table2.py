@@ -76,9 +76,10 @@ def test_table2_seeds_json_equals_an_independent_computation(tmp_path) -> None:
     assert not [p for p in (tmp_path / "fig").iterdir() if p.name.startswith(".")]  # no temporary left
     rows = out["rows"]
     for row in rows:
+        # every field of today's rows, and exactly the new ones
         assert set(row) == _today_fields() | SEED_FIELDS
         assert {"conf", "label", "law", "speed_kmh", "t_final_s", "max_speed_mps", "min_miss_m", "miss_m",
-                "energy_j", "max_rate_radps", "status", "paper_t_final_s", "paper_max_speed_mps"} <= set(row)  # every field of today's rows, and exactly the new ones
+                "energy_j", "max_rate_radps", "status", "paper_t_final_s", "paper_max_speed_mps"} <= set(row)
         v, law = row["speed_kmh"], row["law"]
         cfgs = [config.build({"platform.speed_kmh": float(v), "guidance.law": law.lower(), "sim.seed": s})
                 for s in range(4)]
