@@ -2,9 +2,16 @@
 
 ``AMBIGUITIES`` lists, for each point where the paper cannot be followed literally, the config key
 that selects the reading, the readings offered, and where in the paper it comes from. The
-functions below run Table 2 under a set of readings and score it against the paper; they back
-``scripts/fit_table2.py`` (the documented search behind the ``paper-best-fit`` preset) and the
-tables of docs/paper-notes.md.
+functions below run Table 2 under a set of readings over many seeds and score it against the paper;
+they back ``scripts/fit_table2.py`` (the documented search behind the ``paper-best-fit`` preset) and
+the tables of docs/paper-notes.md.
+
+The score over seeds (:func:`seed_score`): for each seed s, :func:`score` of that seed's Table 2 (the
+mean over the six configurations of the relative errors of t_F and of the max speed against the paper,
+each capped at 1, a run not captured counting 1 for both); the score is the mean over the seeds
+(:data:`FIT_SEEDS` = 64 on :data:`FIT_BACKEND`), i.e. the expected score of one Table 2 draw, and its
+95 % interval a percentile bootstrap over the seeds (:func:`bootstrap_mean_ci`). On seed 0 alone it is
+today's (single-run) score.
 """
 
 from __future__ import annotations
