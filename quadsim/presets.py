@@ -30,13 +30,16 @@ PRESETS: dict[str, dict[str, Any]] = {
         "control.feedforward": "difference",
         "control.attitude_model": "paper",
         "control.limits": "state",
-        "control.tilt_max_deg": 90.0,
+        "control.tilt_max_deg": 180.0,
     },
-    # scripts/fit_table2.py: the greedy search from "coherent" ends here (score 0.232 against 0.333
-    # for coherent); the search from "paper-literal" never leaves score 1.0 (no run captured).
+    # scripts/fit_table2.py over seeds 0..63 (analytic backend): the greedy search from "coherent" ends
+    # here, score 0.290 [0.280, 0.301] (bootstrap 95 % over seeds) against 0.402 [0.384, 0.421] for
+    # coherent; paper-literal captures nothing (score 1.0);
+    # docs/paper-notes.md, docs/readings.md.
     "paper-best-fit": {
-        "guidance.lhg_speed": "current",
         "control.limits": "state",
+        "guidance.speed_mode": "measured",
+        "guidance.lhg_speed": "current",
     },
     # Table 1's vehicle with rotors that exist: 0 <= Omega <= 1000 rad/s, the paper's guidance, the
     # paper's disturbances off (their 50 N m is four times the 12.5 N m roll authority). What changed

@@ -17,6 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--compare", metavar="P1,P2,...",
                    help="the six configurations under each of these presets in one table (e.g. "
                         "coherent,physical,x500); --json gives {presets, rows} with a preset per row")
+    _add_seed_args(p)
     p.set_defaults(func=_table2)
 
 
@@ -24,7 +25,13 @@ def _table2(args: argparse.Namespace) -> int:
     from quadsim.table2 import format_table, run_table2, table2_configs
 
     if args.compare is not None:
+        if args.seeds is not None or args.backend is not None:
+            from quadsim.errors import UserError
+
+            raise UserError("--compare with --seeds/--backend: one of them at a time")
         return _compare(args)
+    if args.seeds is not None or args.backend is not None:
+        return _table2_seeds(args)
     preset = args.preset or "coherent"
     _refuse_own_keys(args)
     if args.plot:
@@ -98,3 +105,47 @@ def _check_plot_dir(path: str) -> None:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UserError(f"--plot {path!r}: cannot make the folder ({e.strerror or e})") from None
+
+
+# --- quadsim table2 --seeds N [--backend engine|analytic] (Table 2 over seeds; kept apart from the above) ---
+
+def _add_seed_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seeds", type=int, metavar="N", help="run each configuration over seeds 0..N-1 (batched) "
+                   "and print the distributions: capture rate, t_F mean/std/p05/p50/p95, max speed p50, the "
+                   "paper's t_F percentile; with --plot DIR draw them")
+    p.add_argument("--backend", choices=("engine", "analytic"), help="with --seeds: engine (default) | analytic")
+
+
+def _table2_seeds(args: argparse.Namespace) -> int:
+    from quadsim.errors import UserError
+    from quadsim.limits import check_run_bounds
+    from quadsim.table2 import format_seeds_table, run_table2_seeds, table2_configs
+
+    if args.seeds is None:
+        raise UserError(f"--backend {args.backend}: needs --seeds N (a single run uses the engine)")
+    if args.seeds < 1:
+        raise UserError(f"--seeds {args.seeds}: must be an integer >= 1")
+    preset = args.preset or "coherent"
+    backend = args.backend or "engine"
+    _refuse_own_keys(args)
+    for item in args.sets:
+        if item.split("=", 1)[0].strip() == "sim.seed":
+            raise UserError(f"--set {item}: --seeds sets sim.seed itself (0 .. N-1)")
+    if args.plot:
+        _check_plot_dir(args.plot)
+    for _, cfg in table2_configs(preset, args.sets, args.config):
+        check_run_bounds(cfg, logging=False)
+    rows, records = run_table2_seeds(preset, args.seeds, backend, args.sets, args.config)
+    if args.plot:
+        from quadsim.plots import plot_table2_seeds
+
+        try:
+            plot_table2_seeds(rows, records, args.plot)
+        except OSError as e:
+            raise UserError(f"--plot {args.plot!r}: cannot write there ({e.strerror or e})") from None
+    if args.json:
+        sys.stdout.write(json.dumps({"preset": preset, "seeds": args.seeds, "backend": backend,
+                                     "rows": rows}) + "\n")
+    else:
+        sys.stdout.write(format_seeds_table(rows, preset, args.seeds, backend))
+    return 0
