@@ -39,21 +39,21 @@ class QuadParams:
     -x, 2 on +y, 3 on +x, 4 on -y (derived from the signs of Eqs. 14-15 with z up).
     """
 
-    mass_kg: float = 2.0  # kg, m (Table 1)
+    mass_kg: float = 2.0  # kg, m, the vehicle's total mass (Table 1)
     arm_m: float = 0.25  # m, L, rotor centre to C (Table 1)
     b: float = 5e-5  # N s^2, thrust factor, F_j = b Omega_j^2 (Eq. 6, Table 1)
     d: float = 1e-6  # N m s^2, drag factor, reaction torque d Omega_j^2 (Eq. 9, Table 1)
-    jx: float = 0.2  # kg m^2, J_x (Table 1)
-    jy: float = 0.2  # kg m^2, J_y (Table 1)
-    jz: float = 0.3  # kg m^2, J_z (Table 1)
+    jx: float = 0.2  # kg m^2, J_x, moment of inertia about body x (Table 1)
+    jy: float = 0.2  # kg m^2, J_y, about body y (Table 1)
+    jz: float = 0.3  # kg m^2, J_z, about body z (Table 1)
     jv: float = 1e-3  # kg m^2, J_v, each rotor about its spin axis (Eqs. 7-8, Table 1)
     kx: float = 0.01  # N s/m, K_x, linear drag along world x (Eq. 10, Table 1)
     ky: float = 0.01  # N s/m, K_y (Eq. 11)
     kz: float = 0.01  # N s/m, K_z (Eq. 12)
-    kphi: float = 0.012  # K_phi; the roll damping torque is L K_phi phi_dot (Eq. 7, Table 1)
-    ktheta: float = 0.012  # K_theta; pitch damping torque L K_theta theta_dot (Eq. 8)
-    kpsi: float = 0.012  # K_psi; yaw damping torque L K_psi psi_dot ("defs") or K_psi psi_dot (Eq. 9)
-    g: float = 9.81  # m/s^2 (Sec. 2)
+    kphi: float = 0.012  # N s, K_phi; the roll damping torque is L K_phi phi_dot (Eq. 7, Table 1)
+    ktheta: float = 0.012  # N s, K_theta; pitch damping torque L K_theta theta_dot (Eq. 8)
+    kpsi: float = 0.012  # N s, K_psi; yaw damping torque L K_psi psi_dot ("defs"; "eq9": K_psi psi_dot, N m s)
+    g: float = 9.81  # m/s^2, gravitational acceleration (Sec. 2)
     actuators: str = "ideal"  # "ideal": signed Omega^2 allowed; "physical": 0 <= Omega <= omega_max
     omega_max_radps: float = 1000.0  # rad/s, rotor speed limit in "physical" mode (ours)
     omega_min_radps: float = 0.0  # rad/s, lowest rotor speed in "physical" mode (idle; ours)
@@ -369,7 +369,7 @@ class ControlParams:
 class DisturbanceParams:
     """Random force and torque on the vehicle (Sec. 8: maximum amplitudes 100 N and 50 N m)."""
 
-    enabled: bool = True
+    enabled: bool = True  # the random force and torque of Sec. 8 on or off
     force_max_n: float = PAPER_FORCE_MAX  # N, per world axis
     torque_max_nm: float = PAPER_TORQUE_MAX  # N m, per body axis
     distribution: str = "uniform"  # uniform in [-max, max] | normal (3 sigma = max, clipped) | bang (+-max)

@@ -1,4 +1,5 @@
-"""``quadsim config show``: print the fully resolved config as TOML."""
+"""``quadsim config show``: print the fully resolved config as TOML; ``quadsim config keys``: every key's
+type, default, unit, meaning and allowed values (quadsim.keys; ``--json`` for a list of objects)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     show = csub.add_parser("show", help="print the fully resolved config as TOML")
     add_config_args(show)
     show.set_defaults(func=_show)
+    keys = csub.add_parser("keys", help="every key's type, default, unit, meaning and allowed values")
+    keys.add_argument("--json", action="store_true",
+                      help="a JSON list of objects: key, type, default, unit, meaning, allowed, kind, where")
+    keys.set_defaults(func=_keys)
 
 
 def _show(args: argparse.Namespace) -> int:
@@ -22,4 +27,16 @@ def _show(args: argparse.Namespace) -> int:
 
     cfg = config.resolve(args.config, args.preset, args.sets)
     sys.stdout.write(config.to_toml(cfg))
+    return 0
+
+
+def _keys(args: argparse.Namespace) -> int:
+    import json
+
+    from quadsim import keys
+
+    if args.json:
+        sys.stdout.write(json.dumps(keys.to_json(), indent=1) + "\n")
+    else:
+        sys.stdout.write(keys.text_table())
     return 0
