@@ -1,7 +1,10 @@
 """An engagement's history: one row per control step, and its CSV form.
 
 Shapes are time-first for one run, ``(T, ...)``; a batch keeps ``(N, T, ...)`` and slices runs out.
-Columns of the trajectory CSV (a header line, then one row per control step):
+The trajectory CSV: the config the run was made with as comment lines (``# quadsim 0.1.0``, then
+``# key = value`` for every key, TOML values; absent in CSVs written before it or without a config),
+a header line, then one row per control step with the columns
+
 
     t, x, y, z, vx, vy, vz, phi, theta, psi, xT, yT, zT, omega1, omega2, omega3, omega4,
     qw, qx, qy, qz, p, q, r, vxT, vyT, vzT, yawT, vcx, vcy, vcz, xI, yI, zI, miss, rot1, rot2, rot3, rot4,
@@ -21,6 +24,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -95,8 +99,72 @@ class Trajectory:
         return np.column_stack(cols)
 
 
-def save_csv(traj: Trajectory, path: str | Path) -> None:
-    """Write the trajectory CSV (header + one row per control step); round-trips to 17 digits.
+CONFIG_MARK = "# quadsim "  # the first line of a CSV that carries its config
+
+
+def _toml_value(v: Any) -> str:
+    """One value as inline TOML (tomli_w writes arrays over several lines)."""
+    import tomli_w
+
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return tomli_w.dumps({"v": v})[len("v = "):].rstrip("\n")
+
+
+def config_lines(cfg: Any) -> list[str]:
+    """The comment lines that head a trajectory CSV: ``# quadsim VERSION``, then ``# key = value``."""
+    import quadsim
+    from quadsim.config import to_flat
+
+    return [f"{CONFIG_MARK}{quadsim.__version__}"] + [f"# {k} = {_toml_value(v)}" for k, v in to_flat(cfg).items()]
+
+
+def _comment_lines(path: Path) -> list[str]:
+    """The leading ``#`` lines of a CSV (without their newlines)."""
+    out = []
+    with path.open(newline="") as f:
+        for line in f:
+            if not line.startswith("#"):
+                break
+            out.append(line.rstrip("\r\n"))
+    return out
+
+
+def read_csv_config(path: str | Path) -> dict[str, Any] | None:
+    """The dotted config a trajectory CSV carries (``{"quad.mass_kg": 2.0, ...}``), or None for a CSV
+    without one (written before the header existed, or without a config).
+
+    The values are as written, not checked: pass them to ``quadsim.config.build`` (or as the ``base``
+    of ``quadsim.config.resolve``). ValueError naming the line when a comment line is not TOML.
+    """
+    import tomllib
+
+    from quadsim.config import flatten
+
+    lines = _comment_lines(Path(path))
+    if not lines or not lines[0].startswith(CONFIG_MARK):
+        return None
+    flat: dict[str, Any] = {}
+    for i, line in enumerate(lines[1:], start=2):
+        body = line[1:].strip()
+        if not body:
+            continue
+        try:
+            flat.update(flatten(tomllib.loads(body)))
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"{path}: line {i} is not 'key = value' in TOML ({e})") from None
+    return flat
+
+
+def save_csv(traj: Trajectory, path: str | Path, cfg: Any = None) -> None:
+    """Write the trajectory CSV (config lines when ``cfg`` is given, header, one row per control step);
+    the numbers round-trip to 17 digits.
+
+    Parameters
+    ----------
+    traj : the run's log. path : the CSV. cfg : the run's :class:`quadsim.config.Config`, written as
+        ``# key = value`` lines above the header (``render --from``, ``plot --from`` and
+        ``crosscheck --from`` read it back); None writes no config.
 
     Written atomically (:func:`quadsim.atomic.atomic_write`): a failure (a full disk, an interrupt)
     leaves an older file at ``path`` as it was and no temporary. Missing parent folders are made.
@@ -106,25 +174,39 @@ def save_csv(traj: Trajectory, path: str | Path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = traj.table()
+    head = config_lines(cfg) if cfg is not None else []
     with atomic_write(path, newline="") as f:
+        for line in head:
+            f.write(line + "\n")
         w = csv.writer(f)
         w.writerow(CSV_COLUMNS)
         for row in data:
             w.writerow([repr(float(v)) for v in row])
 
 
-def load_csv(path: str | Path) -> Trajectory:
-    """Read a trajectory CSV written by :func:`save_csv` (extra columns are ignored).
+@overload
+def load_csv(path: str | Path, with_config: Literal[False] = False) -> Trajectory: ...
+@overload
+def load_csv(path: str | Path, with_config: Literal[True]) -> tuple[Trajectory, dict[str, Any] | None]: ...
 
+
+def load_csv(path: str | Path, with_config: bool = False) -> Trajectory | tuple[Trajectory, dict[str, Any] | None]:
+    """Read a trajectory CSV written by :func:`save_csv` (extra columns are ignored; leading ``#``
+    lines are the config, see :func:`read_csv_config`).
+
+    Returns the Trajectory, or ``(Trajectory, dotted config or None)`` with ``with_config``.
     Raises ValueError naming the first missing column.
     """
     path = Path(path)
+    n_comments = len(_comment_lines(path))
     with path.open(newline="") as f:
+        for _ in range(n_comments):
+            f.readline()
         header = next(csv.reader(f), [])
     missing = [c for c in CSV_COLUMNS[:17] if c not in header]
     if missing:
         raise ValueError(f"{path}: not a quadsim trajectory CSV (no column {missing[0]!r})")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    data = np.loadtxt(path, delimiter=",", skiprows=n_comments + 1, ndmin=2, comments=None)
     col = {c: data[:, header.index(c)] if c in header else None for c in CSV_COLUMNS}
     n = data.shape[0]
 
@@ -141,7 +223,7 @@ def load_csv(path: str | Path) -> Trajectory:
     else:
         quat = get(["qw", "qx", "qy", "qz"])
     pos_T = get(["xT", "yT", "zT"])
-    return Trajectory(
+    traj = Trajectory(
         t=t, pos=pos, vel=get(["vx", "vy", "vz"]), euler=euler, pos_T=pos_T,
         omega_rotor=get([f"omega{j}" for j in range(1, 5)]), quat=quat,
         omega_b=get(["p", "q", "r"], 0.0), vel_T=get(["vxT", "vyT", "vzT"], 0.0),
@@ -151,6 +233,7 @@ def load_csv(path: str | Path) -> Trajectory:
         rotor_angle=get([f"rot{j}" for j in range(1, 5)], 0.0),
         wind=get(["wind_x", "wind_y", "wind_z"], 0.0), wrench=get(["fx", "fy", "fz", "tx", "ty", "tz"], 0.0),
     )
+    return (traj, read_csv_config(path)) if with_config else traj
 
 
 def from_table(data: np.ndarray) -> Trajectory:

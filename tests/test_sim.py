@@ -121,6 +121,72 @@ def test_trajectory_csv_round_trip(tmp_path) -> None:
     np.testing.assert_array_equal(np.nan_to_num(back.table(), nan=-1.0), np.nan_to_num(tr.table(), nan=-1.0))
 
 
+def test_trajectory_csv_carries_its_config(tmp_path) -> None:
+    from quadsim.log import read_csv_config
+
+    cfg = _cfg("sim.t_max_s=0.05", 'guidance.law="bpg"', "platform.start_m=[50.0, 10.0, 2.0]",
+               "quad.kx=0.1234567890123456789", 'wind.turbulence="light"')
+    tr = sim.run(cfg).traj
+    save_csv(tr, tmp_path / "t.csv", cfg)
+    lines = (tmp_path / "t.csv").read_text().splitlines()
+    assert lines[0].startswith("# quadsim ")
+    n = len(config.KEYS)
+    assert all(li.startswith("# ") and " = " in li for li in lines[1:n + 1])
+    assert lines[n + 1].split(",")[:4] == ["t", "x", "y", "z"]  # the columns follow, unchanged
+    flat = read_csv_config(tmp_path / "t.csv")
+    assert flat == config.to_flat(cfg)  # every key, values bit-exact (a float to 17 digits, a list, a string)
+    assert config.build(flat) == cfg
+    back, carried = load_csv(tmp_path / "t.csv", with_config=True)
+    assert carried == flat
+    np.testing.assert_array_equal(np.nan_to_num(back.table(), nan=-1.0), np.nan_to_num(tr.table(), nan=-1.0))
+
+
+def test_old_csv_without_config_still_loads(tmp_path) -> None:
+    from quadsim.log import read_csv_config
+
+    tr = sim.run(_cfg("sim.t_max_s=0.05")).traj
+    save_csv(tr, tmp_path / "old.csv")  # no cfg: the format before the header existed
+    assert (tmp_path / "old.csv").read_text().startswith("t,x,y,z")
+    assert read_csv_config(tmp_path / "old.csv") is None
+    back, carried = load_csv(tmp_path / "old.csv", with_config=True)
+    assert carried is None and len(back) == len(tr)
+
+
+def test_render_and_plot_take_law_and_path_from_the_csv(tmp_path) -> None:
+    """--from a CSV of a BPG run on a circle: the config used to draw it is the CSV's (the default
+    config would say LHG on the racetrack, and the HUD would show '?'), and --set still wins."""
+    import argparse
+
+    from quadsim.commands._common import load_trajectory, resolve_for_csv
+    from quadsim.render.annotate import law_label, platform_track
+
+    cfg = _cfg(*QUIET, "sim.t_max_s=2", 'guidance.law="bpg"', 'platform.path="circle"', "platform.track_rho_m=20")
+    tr = sim.run(cfg).traj
+    path = str(tmp_path / "t.csv")
+    save_csv(tr, path, cfg)
+    traj, carried = load_trajectory(path, with_config=True)
+    args = argparse.Namespace(config=None, preset=None, sets=[])
+    got = resolve_for_csv(args, carried, path)
+    assert got == cfg
+    assert law_label(got, traj, replay=True) == "BPG"
+    assert law_label(config.build(), traj, replay=True) == "?"  # what the default config made of it
+    track, note = platform_track(got.platform, traj, replay=True)
+    assert note == ""  # the config's circle holds the logged platform positions within 1 m
+    radius = np.linalg.norm(track[:, :2] - track[:, :2].mean(axis=0), axis=1)
+    np.testing.assert_allclose(radius, 20.0, rtol=1e-2)  # the whole circle of radius 20 m, not the log's arc
+    args.sets = ["guidance.law=\"pn\""]
+    assert resolve_for_csv(args, carried, path).guidance.law == "pn"
+
+
+def test_csv_with_refused_config_is_a_user_error(tmp_path) -> None:
+    tr = sim.run(_cfg("sim.t_max_s=0.05")).traj
+    save_csv(tr, tmp_path / "t.csv", _cfg())
+    text = (tmp_path / "t.csv").read_text().replace("# quad.mass_kg = 2.0", "# quad.mass_kg = -2.0")
+    (tmp_path / "t.csv").write_text(text)
+    r = _cli("plot", "--from", str(tmp_path / "t.csv"), "-o", str(tmp_path / "figs"))
+    assert r.returncode == 2 and "quad.mass_kg" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
 def _cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "quadsim.cli", *args], capture_output=True, text=True, timeout=120)
 
@@ -133,7 +199,9 @@ def test_cli_run_json_and_trajectory(tmp_path) -> None:
                 "energy_j", "sim_steps", "wall_s"):
         assert key in out
     assert out["status"] == "timeout" and out["sim_steps"] == 1000
-    header = (tmp_path / "t.csv").read_text().splitlines()[0].split(",")
+    lines = (tmp_path / "t.csv").read_text().splitlines()
+    assert lines[0].startswith("# quadsim ") and "# sim.t_max_s = 1.0" in lines  # the config, then the columns
+    header = next(li for li in lines if not li.startswith("#")).split(",")
     assert header[:17] == "t,x,y,z,vx,vy,vz,phi,theta,psi,xT,yT,zT,omega1,omega2,omega3,omega4".split(",")
 
 

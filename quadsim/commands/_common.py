@@ -22,8 +22,11 @@ def add_config_args(p: argparse.ArgumentParser) -> None:
                    help="override one key; the value is read as TOML (30, true, [5000, 0, 2], \"text\")")
 
 
-def load_trajectory(path: str):  # noqa: ANN201 - quadsim.log.Trajectory
+def load_trajectory(path: str, with_config: bool = False):  # noqa: ANN201 - quadsim.log.Trajectory
     """A trajectory CSV named on the command line; UserError (exit 2) when it is not one.
+
+    With ``with_config``, ``(trajectory, the dotted config the CSV carries or None)``: pass it as the
+    ``base`` of :func:`quadsim.config.resolve` (:func:`resolve_for_csv`).
 
     Refused: a missing file, a folder or device, a file without the columns, without rows, with a
     time, position or platform position that is not finite, or with a time that does not increase
@@ -38,13 +41,14 @@ def load_trajectory(path: str):  # noqa: ANN201 - quadsim.log.Trajectory
     except ConfigError as e:
         raise UserError(str(e)) from None
     with open(path, "rb") as f:
-        has_rows = sum(1 for line, _ in zip(f, range(2), strict=False) if line.strip()) > 1
+        data_lines = (line for line in f if line.strip() and not line.startswith(b"#"))  # the config lines
+        has_rows = sum(1 for _, _ in zip(data_lines, range(2), strict=False)) > 1
     if not has_rows:
         raise UserError(f"--from {path!r}: the trajectory has no rows (a header at most)")
     try:
         with warnings.catch_warnings():  # numpy's "input contained no data" would be a second line
             warnings.simplefilter("ignore")
-            traj = load_csv(path)
+            traj, carried = load_csv(path, with_config=True)
     except (ValueError, IndexError, UnicodeDecodeError) as e:
         msg = " ".join(str(e).split())[:200]
         raise UserError(f"--from {path!r}: not a quadsim trajectory CSV ({msg})") from None
@@ -60,4 +64,18 @@ def load_trajectory(path: str):  # noqa: ANN201 - quadsim.log.Trajectory
         i = int(np.argmax(~(dt > 0)))
         raise UserError(f"--from {path!r}: t must increase from row to row; row {i + 2} has t = "
                         f"{traj.t[i + 1]!r} after {traj.t[i]!r}")
-    return traj
+    return (traj, carried) if with_config else traj
+
+
+def resolve_for_csv(args: argparse.Namespace, carried: dict | None, path: str):  # noqa: ANN201 - Config
+    """The config for a command reading a trajectory CSV: the CSV's own config (when it carries one)
+    under ``--config``, ``--preset`` and ``--set``. Keys this version does not know are left out (a CSV
+    from another version); a carried value the checks refuse is a UserError naming the CSV."""
+    from quadsim import config
+
+    base = {k: v for k, v in (carried or {}).items() if k in config.KEYS}
+    try:
+        config.build(base)
+    except ConfigError as e:
+        raise UserError(f"--from {path!r}: the config it carries is refused: {e}") from None
+    return config.resolve(args.config, args.preset, args.sets, base=base)

@@ -32,13 +32,15 @@ def _plot(args: argparse.Namespace) -> int:
         raise UserError(f"--dpi {args.dpi}: must be between 20 and 1200")
     if "/" in args.prefix or "\\" in args.prefix:
         raise UserError(f"--prefix {args.prefix!r}: must not contain a path separator")
-    cfg = config.resolve(args.config, args.preset, args.sets)
-    if args.from_csv:
-        from quadsim.commands._common import load_trajectory
+    if args.from_csv:  # the CSV's own config (law, speed, capture radius) under --config/--preset/--set
+        from quadsim.commands._common import load_trajectory, resolve_for_csv
 
-        traj = load_trajectory(args.from_csv)
-        label = args.from_csv
+        traj, carried = load_trajectory(args.from_csv, with_config=True)
+        cfg = resolve_for_csv(args, carried, args.from_csv)
+        label = (f"{args.from_csv}: {cfg.guidance.law.upper()}, {cfg.platform.speed_kmh:g} km/h"
+                 if carried else args.from_csv)
     else:
+        cfg = config.resolve(args.config, args.preset, args.sets)
         from quadsim import sim
         from quadsim.limits import check_run_bounds
 

@@ -103,12 +103,14 @@ def _render(args: argparse.Namespace) -> int:
     from quadsim.errors import UserError
 
     suffix = _check(args)
-    cfg = config.resolve(args.config, args.preset, args.sets)
     traj = None
-    if args.from_csv:
-        from quadsim.commands._common import load_trajectory
+    if args.from_csv:  # the CSV's own config (law, platform path) under --config/--preset/--set
+        from quadsim.commands._common import load_trajectory, resolve_for_csv
 
-        traj = load_trajectory(args.from_csv)
+        traj, carried = load_trajectory(args.from_csv, with_config=True)
+        cfg = resolve_for_csv(args, carried, args.from_csv)
+    else:
+        cfg = config.resolve(args.config, args.preset, args.sets)
     if _gl.backend() not in _gl.BACKENDS:  # before mujoco's import, which fails on it less clearly
         raise UserError(f"MUJOCO_GL={_gl.backend()!r}: quadsim renders with {_gl.SUPPORTED}")
     try:
