@@ -11,6 +11,12 @@ Omega^2 and sets each rotor hinge's velocity to s_j Omega_j - r (absolute spin s
 models/README.md), then calls ``mj_step``. The exact model (Newton-Euler, quaternions) must agree
 with it to the engine integrator's accuracy (:data:`BOUND_POS_M`, :data:`BOUND_ATT_RAD`); the paper's
 Eqs. 7-12 differ by their small-angle reading (Euler rates used as body rates), which grows with tilt.
+
+:func:`replay_log` does the same for a run the user flew: a trajectory CSV's rotor speeds and applied
+wrench (columns omega1..4 and fx..tz, held over each control step) are flown open loop from the
+logged initial state through the exact model, the paper's Eqs. 7-12 and the engine, and each is
+compared with the log over time (docs/crosscheck.md: why a closed-loop log drifts from every
+open-loop replay, and the figures).
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from quadsim import engine
 from quadsim.config import Config, ConfigError
 from quadsim.mixer import ctrl_from_speeds, rotor_speeds
 from quadsim.model import build_model, hover_state
-from quadsim.ode import ModelStates, simulate
+from quadsim.ode import ModelStates, initial_state, simulate
 from quadsim.params import QuadParams, SimParams
 
 DURATION_S = 2.0  # s, length of the schedule
@@ -95,15 +101,19 @@ def tilt_rad(quat: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(cz, -1.0, 1.0))
 
 
-def fly_engine(omega_rotor: np.ndarray, p: QuadParams, sp: SimParams, z0: float = Z0_M
-               ) -> tuple[ModelStates, int]:
-    """Fly a rotor-speed schedule in MuJoCo from hover at z0.
+def fly_engine(omega_rotor: np.ndarray, p: QuadParams, sp: SimParams, z0: float = Z0_M, *,
+               start: ModelStates | None = None, rotor_angles: np.ndarray | None = None,
+               wrench: np.ndarray | None = None) -> tuple[ModelStates, int]:
+    """Fly a rotor-speed schedule in MuJoCo from hover at z0 (or from ``start``).
 
     Parameters
     ----------
     omega_rotor : (K, 4) signed rotor speeds, rad/s, one row per control step (sp.control_dt_s).
     p, sp : the vehicle and the engine settings (build_model).
-    z0 : m, start height.
+    z0 : m, start height of the hover start.
+    start : a ModelStates whose row 0 is the initial state (position, quaternion, velocity, body
+        rates) instead of hover; rotor_angles (4,) rad, the rotors' hinge angles at that time.
+    wrench : (K, 6) the vehicle's applied world force (N) and torque (N m) of each period, or None.
 
     Returns
     -------
@@ -112,11 +122,18 @@ def fly_engine(omega_rotor: np.ndarray, p: QuadParams, sp: SimParams, z0: float 
     m, idx = build_model(p, sp)
     d = mujoco.MjData(m)
     qpos, qvel = hover_state(m, idx, p, z0)
+    if start is not None:
+        q0, v0 = idx.qpos_root, idx.qvel_root
+        qpos[q0 : q0 + 3], qpos[q0 + 3 : q0 + 7] = start.pos_w[0], start.quat[0]
+        qvel[v0 : v0 + 3], qvel[v0 + 3 : v0 + 6] = start.vel_w[0], start.omega_b[0]
+        if rotor_angles is not None:
+            qpos[list(idx.qpos_rotor)] = rotor_angles
     d.qpos[:] = qpos
     d.qvel[:] = qvel
     mujoco.mj_forward(m, d)
     omega = np.asarray(omega_rotor, dtype=float)
-    qp, qv = engine.fly_schedule(m, d, idx, ctrl_from_speeds(omega, p), omega, p.spin_sign, sp.n_substeps)
+    qp, qv = engine.fly_schedule(m, d, idx, ctrl_from_speeds(omega, p), omega, p.spin_sign, sp.n_substeps,
+                                 None if wrench is None else np.asarray(wrench, dtype=float))
     q0, v0 = idx.qpos_root, idx.qvel_root
     t = np.arange(omega.shape[0] + 1) * sp.control_dt_s
     states = ModelStates(t, qp[:, q0 : q0 + 3].copy(), qp[:, q0 + 3 : q0 + 7].copy(), qv[:, v0 : v0 + 3].copy(),
@@ -336,4 +353,172 @@ def tilt_table_markdown(rows: list[dict[str, float]]) -> str:
                      f"{r['small_angle_pos_m']:.3g} | {r['small_angle_att_deg']:.3g} | "
                      f"{r['engine_vs_newton_euler_pos_m']:.1e} | {r['gyro_tilt_deg']:.1f} | "
                      f"{r['gyro_pos_m']:.3g} | {r['gyro_att_deg']:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+# ---- replay of a logged run -----------------------------------------------------------------------
+
+REPORT_TIMES_S = (0.1, 0.5, 1.0, 2.0, 4.0, 6.0, 10.0, 20.0, 30.0)  # s, the times the error is shown at
+REPLAY_BOUND_1S_M = 1e-9  # m, engine vs exact model over a replay's first second, beyond the engine's step error
+
+
+def logged_states(traj: Any) -> ModelStates:
+    """The log's states in the models' layout (t, pos_w, quat, vel_w, omega_b), one row per log row."""
+    return ModelStates(np.asarray(traj.t, float), np.asarray(traj.pos, float), np.asarray(traj.quat, float),
+                       np.asarray(traj.vel, float), np.asarray(traj.omega_b, float))
+
+
+def error_series(a: ModelStates, b: ModelStates) -> tuple[np.ndarray, np.ndarray]:
+    """(position difference (T,) m, attitude difference (T,) rad) row by row over the common rows."""
+    n = min(len(a.t), len(b.t))
+    return (np.linalg.norm(a.pos_w[:n] - b.pos_w[:n], axis=-1),
+            attitude_error_rad(a.quat[:n], b.quat[:n]))
+
+
+def _summary(t: np.ndarray, dpos: np.ndarray, datt: np.ndarray, times: tuple[float, ...]) -> dict[str, Any]:
+    """The error at the report times within the log, its maximum, and the time the position error
+    first exceeds 1 mm, 1 cm, 10 cm and 1 m (None when it does not)."""
+    t_rel = t - t[0]
+    at = []
+    for ts in [x for x in times if x <= t_rel[-1] + 1e-12] + [float(t_rel[-1])]:
+        k = int(np.argmin(np.abs(t_rel - ts)))
+        if at and abs(at[-1]["t_s"] - float(t_rel[k])) < 1e-12:
+            continue
+        at.append({"t_s": float(t_rel[k]), "pos_m": float(dpos[k]), "att_rad": float(datt[k])})
+    first = {}
+    for name, lim in (("1mm", 1e-3), ("1cm", 1e-2), ("10cm", 0.1), ("1m", 1.0)):
+        over = np.nonzero(dpos > lim)[0]
+        first[name] = float(t_rel[over[0]]) if len(over) else None
+    bad = ~(np.isfinite(dpos) & np.isfinite(datt))
+    return {"at": at, "max_pos_m": float(np.nanmax(dpos)) if not bad.all() else math.nan,
+            "max_att_rad": float(np.nanmax(datt)) if not bad.all() else math.nan, "first_above": first,
+            "finite": bool(not bad.any())}
+
+
+EXACT_SUBSTEPS = 10  # DP5 steps per physics step in a replay: the exact model's own error is then ~1e-13 m
+
+
+def replay_log(traj: Any, cfg: Config, *, use_wrench: bool = True,
+               times: tuple[float, ...] = REPORT_TIMES_S) -> dict[str, Any]:
+    """Replay a logged run's rotor speeds and applied wrench open loop through the models and the engine.
+
+    Row k's rotor speeds (``omega_rotor``, signed rad/s: in "physical" mode the motors' lagged speeds,
+    what the plant felt) and applied wrench (``wrench``: the disturbance and the wind's share of the
+    drag, world frame; the wind acts only through it) are held over [t_k, t_k+1), from the logged state
+    of row 0, through
+
+    - the exact Newton-Euler model (DP5, :data:`EXACT_SUBSTEPS` steps per physics step, so that its own
+      integration error is negligible),
+    - the paper's Eqs. 7-12 (as printed, gyro sign included; and with the run's gyro sign, which leaves
+      the small-angle reading alone),
+    - the engine (:func:`fly_engine`, the run's own ``sim.dt_s`` and integrator), and the engine again
+      at half the physics step, which estimates the engine's own step error (Richardson: the error of
+      a method of order q is about |x(h) - x(h/2)| 2^q / (2^q - 1)).
+
+    Each is compared with the log, and the engine with the exact model, row by row.
+
+    Parameters
+    ----------
+    traj : a :class:`quadsim.log.Trajectory` with at least 2 rows, rows spaced by ``sim.control_dt_s``.
+    cfg : the config the run was made with (``quad`` and ``sim`` are used: the CSV's own, usually).
+    use_wrench : False replays without the applied wrench (to see what it does).
+    times : s from the log's start, where the errors are reported (and at the end).
+
+    Returns
+    -------
+    dict: ``rows``, ``duration_s``, the settings, ``max_force_n``/``max_torque_nm`` of the wrench
+    replayed, ``max_rotor_momentum_nms`` (|h| = J_v |sum s_j Omega_j|, what makes the engine's step error
+    grow), and for each of ``logged_vs_newton_euler``, ``logged_vs_paper_eqs``,
+    ``logged_vs_paper_eqs_run_gyro``, ``logged_vs_engine`` and ``engine_vs_newton_euler`` a summary
+    (``at``: [{t_s, pos_m, att_rad}], ``max_pos_m``, ``max_att_rad``, ``first_above``). Over the first
+    second: ``engine_vs_newton_euler_1s_pos_m``, ``engine_step_error_1s_pos_m`` (the estimate) and
+    ``pass``: the first is at most :data:`REPLAY_BOUND_1S_M` plus twice the second (a model difference,
+    a wrong mass say, is not explained by the engine's step and fails).
+
+    Raises ValueError for a log that cannot be replayed (too short, rows not spaced by the control
+    step, a rotor speed or wrench that is not finite before the last row).
+    """
+    p, sp = cfg.quad, cfg.sim
+    dt = sp.control_dt_s
+    n = len(traj)
+    if n < 2:
+        raise ValueError(f"the trajectory has {n} rows: at least 2 are needed to replay it")
+    steps = np.diff(np.asarray(traj.t, float))
+    off = ~(np.abs(steps - dt) <= 1e-9 * max(1.0, float(traj.t[-1])))
+    if off.any():
+        k = int(np.argmax(off))
+        raise ValueError(f"rows {k + 1} and {k + 2} are {float(steps[k]):.6g} s apart: the replay needs rows spaced by "
+                         f"sim.control_dt_s = {dt!r} s (pass the config the run was made with)")
+    omega = np.asarray(traj.omega_rotor, float)[:-1]  # the last row's state ends the replay; its input is unused
+    wrench = np.asarray(traj.wrench, float)[:-1]
+    for name, a in (("omega1..4", omega), ("fx..tz", wrench)):
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            raise ValueError(f"row {int(np.argmax(bad)) + 1}: {name} is not finite before the last row")
+    if not use_wrench:
+        wrench = np.zeros_like(wrench)
+    log = logged_states(traj)
+    x0_ne = initial_state("newton_euler", log.pos_w[0], log.quat[0], log.vel_w[0], log.omega_b[0])
+    x0_pe = initial_state("paper_eqs", log.pos_w[0], log.quat[0], log.vel_w[0], log.omega_b[0])
+    fine = sp.n_substeps * EXACT_SUBSTEPS
+    exact = simulate("newton_euler", omega, p, dt, x0=x0_ne, substeps=fine, wrench=wrench)
+    paper = simulate("paper_eqs", omega, p, dt, x0=x0_pe, substeps=fine, wrench=wrench)
+    paper_own = simulate("paper_eqs", omega, p, dt, x0=x0_pe, substeps=fine, wrench=wrench, spin_sign=p.spin_sign)
+    angles0 = np.asarray(traj.rotor_angle, float)[0]
+    eng, warnings = fly_engine(omega, p, sp, start=log, rotor_angles=angles0, wrench=wrench)
+    t = log.t
+    first = int(np.count_nonzero(t - t[0] <= 1.0 + 1e-9))  # rows of the first second
+    half, w2 = fly_engine(omega[: first - 1], p, dc_replace(sp, dt_s=sp.dt_s / 2), start=log, rotor_angles=angles0,
+                          wrench=wrench[: first - 1])
+    q = INTEGRATOR_ORDER[sp.integrator]
+    step_err = float(np.max(error_series(ModelStates(*(a[:first] for a in eng)), half)[0])) * 2**q / (2**q - 1)
+    out: dict[str, Any] = {
+        "rows": n, "duration_s": float(t[-1] - t[0]), "control_dt_s": dt, "dt_s": sp.dt_s,
+        "integrator": sp.integrator, "actuators": p.actuators, "gyro": p.gyro, "use_wrench": use_wrench,
+        "max_force_n": float(np.max(np.abs(wrench[:, :3]))), "max_torque_nm": float(np.max(np.abs(wrench[:, 3:]))),
+        "max_rotor_momentum_nms": float(np.max(np.abs(omega @ np.asarray(p.spin_sign)))) * p.jv,
+        "exact_substeps": fine, "mujoco_warnings": warnings + w2,
+    }
+    for name, (a, b) in {"logged_vs_newton_euler": (log, exact), "logged_vs_paper_eqs": (log, paper),
+                         "logged_vs_paper_eqs_run_gyro": (log, paper_own), "logged_vs_engine": (log, eng),
+                         "engine_vs_newton_euler": (eng, exact)}.items():
+        dpos, datt = error_series(a, b)
+        out[name] = _summary(t, dpos, datt, times)
+    dpos, _ = error_series(eng, exact)
+    out["engine_vs_newton_euler_1s_pos_m"] = float(np.max(dpos[:first]))
+    out["engine_step_error_1s_pos_m"] = step_err
+    out["bound_1s_pos_m"] = REPLAY_BOUND_1S_M + 2.0 * step_err
+    out["pass"] = bool(out["engine_vs_newton_euler_1s_pos_m"] <= out["bound_1s_pos_m"] and out["mujoco_warnings"] == 0)
+    return out
+
+
+def format_replay(r: dict[str, Any], source: str = "") -> str:
+    """The readable form of :func:`replay_log`'s report."""
+    lines = [f"quadsim crosscheck --from {source}: {r['rows']} rows, {r['duration_s']:g} s at "
+             f"{r['control_dt_s'] * 1e3:g} ms, MuJoCo {r['integrator']}, actuators {r['actuators']}, gyro {r['gyro']}",
+             "  replayed open loop from the logged initial state: rotor speeds omega1..4 and "
+             + (f"the applied wrench fx..tz (max |f| {r['max_force_n']:.3g} N, |t| {r['max_torque_nm']:.3g} N m)"
+                if r["use_wrench"] else "no applied wrench (--ignore-wrench)")]
+    names = (("logged_vs_newton_euler", "log vs Newton-Euler"), ("logged_vs_paper_eqs", "log vs Eqs. 7-12"),
+             ("logged_vs_paper_eqs_run_gyro", "log vs Eqs. 7-12, run's gyro"),
+             ("logged_vs_engine", "log vs engine replay"), ("engine_vs_newton_euler", "engine vs Newton-Euler"))
+    at = r["logged_vs_newton_euler"]["at"]
+    lines.append("  position error (m) at t =   " + "".join(f"{a['t_s']:>10.3g}" for a in at) + "        max")
+    for key, label in names:
+        s = r[key]
+        lines.append(f"  {label:<28s}" + "".join(f"{a['pos_m']:>10.2e}" for a in s["at"])
+                     + f"   {s['max_pos_m']:.2e}")
+    lines.append("  attitude error (rad)")
+    for key, label in names:
+        s = r[key]
+        lines.append(f"  {label:<28s}" + "".join(f"{a['att_rad']:>10.2e}" for a in s["at"])
+                     + f"   {s['max_att_rad']:.2e}")
+    fa = r["logged_vs_newton_euler"]["first_above"]
+    shown = ", ".join(f"{k} at {v:.3g} s" for k, v in fa.items() if v is not None) or "never above 1 mm"
+    lines.append(f"  log vs Newton-Euler first exceeds: {shown}")
+    lines.append("  (the engine replay reproduces the log; the log drifts from the models by the engine's own step "
+                 "error, grown through the unstable open-loop dynamics: docs/crosscheck.md)")
+    lines.append(("  PASS" if r["pass"] else "  FAIL") + f": engine vs Newton-Euler over the first second "
+                 f"{r['engine_vs_newton_euler_1s_pos_m']:.2e} m; the engine's own step error "
+                 f"{r['engine_step_error_1s_pos_m']:.2e} m (bound {r['bound_1s_pos_m']:.2e} m = 1e-9 + twice that)")
     return "\n".join(lines) + "\n"

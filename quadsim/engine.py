@@ -206,9 +206,12 @@ class BatchEngine:
 
 # ---- open loop and bare stepping ------------------------------------------------------------------
 def fly_schedule(m: mujoco.MjModel, d: mujoco.MjData, idx: ModelIndex, ctrl: np.ndarray, omega: np.ndarray,
-                 spin: tuple[float, float, float, float], nsub: int) -> tuple[np.ndarray, np.ndarray]:
+                 spin: tuple[float, float, float, float], nsub: int, xfrc: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Fly per-rotor thrusts ``ctrl`` (K, 4) N with rotor speeds ``omega`` (K, 4) rad/s, each held for
     one control period of ``nsub`` steps; the rotor hinges get :func:`quadsim.plant.hinge_rate_s`.
+    ``xfrc`` (K, 6), optional: the vehicle's ``xfrc_applied`` of each period (world force N, torque N m,
+    as the kernel writes it; a trajectory CSV's fx..tz).
 
     Returns (qpos (K + 1, nq), qvel (K + 1, nv)): the state before the first and after every period.
     """
@@ -223,6 +226,8 @@ def fly_schedule(m: mujoco.MjModel, d: mujoco.MjData, idx: ModelIndex, ctrl: np.
         d.ctrl[act] = ctrl[i]
         r = float(d.qvel[r_dof])
         d.qvel[rot] = [plant.hinge_rate_s(spin[j], float(omega[i, j]), r) for j in range(4)]
+        if xfrc is not None:
+            d.xfrc_applied[idx.body_quad] = xfrc[i]
         mujoco.mj_step(m, d, nsub)
         qpos[i + 1], qvel[i + 1] = d.qpos, d.qvel
     return qpos, qvel

@@ -130,6 +130,15 @@ def _comment_lines(path: Path) -> list[str]:
     return out
 
 
+def csv_columns(path: str | Path) -> list[str]:
+    """The column names of a trajectory CSV (its first line that is not a ``#`` comment)."""
+    with Path(path).open(newline="") as f:
+        for line in f:
+            if not line.startswith("#"):
+                return next(csv.reader([line]), [])
+    return []
+
+
 def read_csv_config(path: str | Path) -> dict[str, Any] | None:
     """The dotted config a trajectory CSV carries (``{"quad.mass_kg": 2.0, ...}``), or None for a CSV
     without one (written before the header existed, or without a config).
@@ -199,10 +208,7 @@ def load_csv(path: str | Path, with_config: bool = False) -> Trajectory | tuple[
     """
     path = Path(path)
     n_comments = len(_comment_lines(path))
-    with path.open(newline="") as f:
-        for _ in range(n_comments):
-            f.readline()
-        header = next(csv.reader(f), [])
+    header = csv_columns(path)
     missing = [c for c in CSV_COLUMNS[:17] if c not in header]
     if missing:
         raise ValueError(f"{path}: not a quadsim trajectory CSV (no column {missing[0]!r})")

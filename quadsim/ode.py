@@ -3,7 +3,11 @@
 Both models integrate the same forces and torques as the MuJoCo model from the same rotor-speed
 schedule: a piecewise-constant array ``omega_rotor`` of shape (K, 4), rad/s, one row per control step
 of ``dt`` seconds, held constant over the step (zero-order hold). Rotor speeds are signed
-("ideal" actuators): rotor j makes the thrust F_j = b sign(Omega_j) Omega_j^2 (Eq. 6).
+("ideal" actuators): rotor j makes the thrust F_j = b sign(Omega_j) Omega_j^2 (Eq. 6). An optional
+applied wrench ``wrench`` (K, 6) = (f_w N, t_w N m), world frame, held the same way, is what the
+engine's ``xfrc_applied`` adds (the disturbance and the wind's share of the drag: the trajectory
+CSV's columns fx..tz); it enters the exact model through :func:`quadsim.plant.accel_s` and the
+paper's model as f_w / m in Eqs. 10-12 and R^T t_w / J in Eqs. 7-9.
 
 Models
 ------
@@ -11,8 +15,8 @@ Models
 
     d pos_w / dt   = vel_w
     d quat / dt    = 1/2 quat (x) [0, omega_b]
-    m d vel_w / dt = R(quat) [0, 0, sum F_j] - K o vel_w - m g z_w              (Eqs. 10-12, exact)
-    J d omega_b/dt = tau - omega_b x (J omega_b + h z_b) - c o omega_b             (Eqs. 7-9, exact)
+    m d vel_w / dt = R(quat) [0, 0, sum F_j] - K o vel_w - m g z_w + f_w        (Eqs. 10-12, exact)
+    J d omega_b/dt = tau + R^T t_w - omega_b x (J omega_b + h z_b) - c o omega_b   (Eqs. 7-9, exact)
 
 with tau = (L (F2 - F4), L (F1 - F3), (d/b)(-F1 + F2 - F3 + F4)) (Eqs. 14-16), J = diag(J_x, J_y, J_z),
 K = ``QuadParams.lin_damping``, c = ``QuadParams.rot_damping`` and the rotors' angular momentum along
@@ -103,6 +107,13 @@ def _wrench(om: np.ndarray, pm: np.ndarray) -> tuple[float, float, float, float,
 def newton_euler_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
     """Exact rigid-body derivative of one state row (13,) into ``out`` (13,): the plant's
     (:func:`quadsim.plant.accel_s`, :func:`quadsim.plant.quat_dot_s`) without an applied wrench."""
+    _newton_euler(x, om, prm, out, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _newton_euler(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.ndarray, fx: float, fy: float,
+                  fz: float, twx: float, twy: float, twz: float) -> None:
+    """:func:`newton_euler_rhs_row` with the applied world force (fx, fy, fz) N and torque (twx..) N m."""
     pm = prm.reshape((1, prm.size))
     qw, qx, qy, qz = x[3], x[4], x[5], x[6]
     vx, vy, vz = x[7], x[8], x[9]
@@ -114,12 +125,20 @@ def newton_euler_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np
     out[3], out[4], out[5], out[6] = plant.quat_dot_s(qw, qx, qy, qz, wx, wy, wz)
     out[7], out[8], out[9], out[10], out[11], out[12] = plant.accel_s(
         pm, 0, 1.0 / pm[0, V.M], 1.0 / pm[0, V.JX], 1.0 / pm[0, V.JY], 1.0 / pm[0, V.JZ], qw, qx, qy, qz,
-        vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
+        vx, vy, vz, wx, wy, wz, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, h)
 
 
 @njit(cache=True)
 def paper_eqs_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
     """Eqs. 7-12 as printed: derivative of one state row (12,) into ``out`` (12,)."""
+    _paper_eqs(x, om, prm, out, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _paper_eqs(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.ndarray, fx: float, fy: float,
+               fz: float, twx: float, twy: float, twz: float) -> None:
+    """:func:`paper_eqs_rhs_row` with an applied world force (N) and torque (N m): f_w / m is added to
+    Eqs. 10-12 and the body torque R^T t_w (R of the 3-2-1 angles) to the torques of Eqs. 7-9."""
     phi, theta, psi = x[6], x[7], x[8]
     dphi, dtheta, dpsi = x[9], x[10], x[11]
     pm = prm.reshape((1, prm.size))
@@ -132,9 +151,13 @@ def paper_eqs_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.nd
     out[0] = x[3]
     out[1] = x[4]
     out[2] = x[5]
-    out[3] = -prm[V.KX] / m * x[3] + u * (cpsi * sth * cphi + spsi * sphi)  # eq. (10)
-    out[4] = -prm[V.KY] / m * x[4] + u * (spsi * sth * cphi - cpsi * sphi)  # eq. (11)
-    out[5] = -prm[V.KZ] / m * x[5] - prm[V.G] + u * cth * cphi  # eq. (12)
+    out[3] = -prm[V.KX] / m * x[3] + u * (cpsi * sth * cphi + spsi * sphi) + fx / m  # eq. (10)
+    out[4] = -prm[V.KY] / m * x[4] + u * (spsi * sth * cphi - cpsi * sphi) + fy / m  # eq. (11)
+    out[5] = -prm[V.KZ] / m * x[5] - prm[V.G] + u * cth * cphi + fz / m  # eq. (12)
+    # the applied torque in the body frame: R^T t_w, R = Rz(psi) Ry(theta) Rx(phi) (its columns below)
+    tx += cpsi * cth * twx + spsi * cth * twy - sth * twz
+    ty += (cpsi * sth * sphi - spsi * cphi) * twx + (spsi * sth * sphi + cpsi * cphi) * twy + cth * sphi * twz
+    tz += (cpsi * sth * cphi + spsi * sphi) * twx + (spsi * sth * cphi - cpsi * sphi) * twy + cth * cphi * twz
     out[6] = dphi
     out[7] = dtheta
     out[8] = dpsi
@@ -146,18 +169,20 @@ def paper_eqs_rhs_row(x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.nd
 
 
 @njit(cache=True)
-def _rhs_row(kind: int, x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
+def _rhs_row(kind: int, x: np.ndarray, om: np.ndarray, fw: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
+    """The derivative of model ``kind`` with rotor speeds om (4,) and applied world wrench fw (6,)."""
     if kind == 0:
-        newton_euler_rhs_row(x, om, prm, out)
+        _newton_euler(x, om, prm, out, fw[0], fw[1], fw[2], fw[3], fw[4], fw[5])
     else:
-        paper_eqs_rhs_row(x, om, prm, out)
+        _paper_eqs(x, om, prm, out, fw[0], fw[1], fw[2], fw[3], fw[4], fw[5])
 
 
 @njit(cache=True)
 def _rhs_rows(kind: int, x: np.ndarray, om: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
-    """The kernel over rows: x (N, n), om (N, 4), prm (N, 19), out (N, n)."""
+    """The kernel over rows: x (N, n), om (N, 4), prm (N, 19), out (N, n); no applied wrench."""
+    fw = np.zeros(6)
     for i in range(x.shape[0]):
-        _rhs_row(kind, x[i], om[i], prm[i], out[i])
+        _rhs_row(kind, x[i], om[i], fw, prm[i], out[i])
 
 
 def _rhs_numpy(kind: int, x: np.ndarray, omega_rotor: np.ndarray, prm: np.ndarray, n: int) -> np.ndarray:
@@ -236,9 +261,10 @@ def _normalise_quat(kind: int, x: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def dp5_step_row(kind: int, x: np.ndarray, om: np.ndarray, prm: np.ndarray, h: float,
+def dp5_step_row(kind: int, x: np.ndarray, om: np.ndarray, fw: np.ndarray, prm: np.ndarray, h: float,
                  a: np.ndarray, bw: np.ndarray, k: np.ndarray, tmp: np.ndarray) -> None:
-    """One fixed Dormand-Prince 5 step of size h (s) on the row x, in place.
+    """One fixed Dormand-Prince 5 step of size h (s) on the row x, in place, rotor speeds om (4,)
+    rad/s and applied world wrench fw (6,) N, N m held.
 
     ``k`` (6, n) and ``tmp`` (n,) are work arrays; ``a``, ``bw`` the tableau. The quaternion of the
     exact model is renormalised after the step.
@@ -250,7 +276,7 @@ def dp5_step_row(kind: int, x: np.ndarray, om: np.ndarray, prm: np.ndarray, h: f
             for j in range(s):
                 acc += h * a[s, j] * k[j, i]
             tmp[i] = acc
-        _rhs_row(kind, tmp, om, prm, k[s])
+        _rhs_row(kind, tmp, om, fw, prm, k[s])
     for i in range(n):
         acc = 0.0
         for s in range(6):
@@ -260,8 +286,8 @@ def dp5_step_row(kind: int, x: np.ndarray, om: np.ndarray, prm: np.ndarray, h: f
 
 
 @njit(cache=True)
-def _dp5_run(kind: int, x0: np.ndarray, omega: np.ndarray, prm: np.ndarray, dt: float, substeps: int,
-             a: np.ndarray, bw: np.ndarray) -> np.ndarray:
+def _dp5_run(kind: int, x0: np.ndarray, omega: np.ndarray, wrench: np.ndarray, prm: np.ndarray, dt: float,
+             substeps: int, a: np.ndarray, bw: np.ndarray) -> np.ndarray:
     n = x0.shape[0]
     n_steps = omega.shape[0]
     out = np.empty((n_steps + 1, n))
@@ -272,13 +298,13 @@ def _dp5_run(kind: int, x0: np.ndarray, omega: np.ndarray, prm: np.ndarray, dt: 
     h = dt / substeps
     for step in range(n_steps):
         for _ in range(substeps):
-            dp5_step_row(kind, x, omega[step], prm, h, a, bw, k, tmp)
+            dp5_step_row(kind, x, omega[step], wrench[step], prm, h, a, bw, k, tmp)
         out[step + 1] = x
     return out
 
 
-def _solve_ivp_run(kind: int, x0: np.ndarray, omega: np.ndarray, prm: np.ndarray, dt: float,
-                   rtol: float, atol: float) -> np.ndarray:
+def _solve_ivp_run(kind: int, x0: np.ndarray, omega: np.ndarray, wrench: np.ndarray, prm: np.ndarray,
+                   dt: float, rtol: float, atol: float) -> np.ndarray:
     from scipy.integrate import solve_ivp
 
     n = x0.shape[0]
@@ -286,10 +312,10 @@ def _solve_ivp_run(kind: int, x0: np.ndarray, omega: np.ndarray, prm: np.ndarray
     out[0] = x = x0.copy()
     buf = np.empty(n)
     for step in range(omega.shape[0]):
-        om = omega[step]
+        om, fw = omega[step], wrench[step]
 
-        def fun(t: float, y: np.ndarray, om: np.ndarray = om) -> np.ndarray:
-            _rhs_row(kind, y, om, prm, buf)
+        def fun(t: float, y: np.ndarray, om: np.ndarray = om, fw: np.ndarray = fw) -> np.ndarray:
+            _rhs_row(kind, y, om, fw, prm, buf)
             return buf.copy()
 
         sol = solve_ivp(fun, (step * dt, (step + 1) * dt), x, method="DOP853", rtol=rtol, atol=atol)
@@ -332,7 +358,7 @@ def to_states(model: str, x: np.ndarray, dt: float) -> ModelStates:
 def simulate(model: str, omega_rotor: np.ndarray, p: QuadParams, dt: float, *,
              x0: np.ndarray | None = None, integrator: str = "dp5", substeps: int = 1,
              spin_sign: tuple[float, float, float, float] | None = None, rtol: float = 1e-12,
-             atol: float = 1e-12) -> ModelStates:
+             atol: float = 1e-12, wrench: np.ndarray | None = None) -> ModelStates:
     """Integrate an analytic model over a zero-order-hold rotor-speed schedule.
 
     Parameters
@@ -346,6 +372,9 @@ def simulate(model: str, omega_rotor: np.ndarray, p: QuadParams, dt: float, *,
         ``"solve_ivp"`` (SciPy DOP853 per interval with ``rtol``, ``atol``).
     spin_sign : rotor spin signs for the gyroscopic term; ``None`` for ``p.spin_sign`` (newton_euler)
         or the printed :data:`PAPER_SPIN_SIGN` (paper_eqs).
+    wrench : (K, 6) applied force (N) and torque (N m) in the world frame, row k held over
+        [k dt, (k + 1) dt) like the rotor speeds (the engine's ``xfrc_applied``: the trajectory CSV's
+        fx..tz); ``None`` for none.
 
     Returns
     -------
@@ -362,6 +391,15 @@ def simulate(model: str, omega_rotor: np.ndarray, p: QuadParams, dt: float, *,
     omega = np.ascontiguousarray(omega_rotor, dtype=float)
     if omega.ndim != 2 or omega.shape[1] != 4:
         raise ValueError(f"omega_rotor shape {omega.shape}: must be (K, 4)")
+    if wrench is None:
+        fw = np.zeros((omega.shape[0], 6))
+    else:
+        fw = np.ascontiguousarray(wrench, dtype=float)
+        if fw.shape != (omega.shape[0], 6):
+            raise ValueError(f"wrench shape {fw.shape}: must be (K, 6) = ({omega.shape[0]}, 6), one row per "
+                             f"row of omega_rotor")
+        if not np.isfinite(fw).all():
+            raise ValueError("wrench: every value must be finite")
     if spin_sign is None and model == "paper_eqs":
         spin_sign = PAPER_SPIN_SIGN
     prm = pack_params(p, spin_sign)
@@ -370,7 +408,7 @@ def simulate(model: str, omega_rotor: np.ndarray, p: QuadParams, dt: float, *,
     if x.shape != (n,):
         raise ValueError(f"x0 shape {x.shape}: model {model!r} has {n} states")
     if integrator == "dp5":
-        hist = _dp5_run(kind, x, omega, prm, float(dt), substeps, _DP_A, _DP_B)
+        hist = _dp5_run(kind, x, omega, fw, prm, float(dt), substeps, _DP_A, _DP_B)
     else:
-        hist = _solve_ivp_run(kind, x, omega, prm, float(dt), rtol, atol)
+        hist = _solve_ivp_run(kind, x, omega, fw, prm, float(dt), rtol, atol)
     return to_states(model, hist, dt)

@@ -131,3 +131,186 @@ def test_cli_readable_report(capsys) -> None:
     assert main(["crosscheck", "--integrator", "euler"]) == 0
     out = capsys.readouterr().out
     assert "MuJoCo euler" in out and "PASS" in out
+
+
+# ---- the applied wrench in the models and the engine; the replay of a logged run -------------------
+
+def _still(**kw) -> QuadParams:
+    """No drag, no damping, no gyro: the applied wrench alone moves the vehicle (closed forms below)."""
+    return QuadParams(kx=0.0, ky=0.0, kz=0.0, kphi=0.0, ktheta=0.0, kpsi=0.0, gyro="off", **kw)
+
+
+@pytest.mark.parametrize("model", ["newton_euler", "paper_eqs"])
+def test_models_take_the_applied_wrench(model) -> None:
+    """Rotors stopped, a world force m (a, 0, g) and a world torque about z: x = a t^2 / 2, z held,
+    psi = tau t^2 / (2 J_z). DP5 integrates these polynomials exactly, so 1e-12 is round-off."""
+    from quadsim.ode import initial_state, simulate
+
+    p = _still()
+    k, dt, a, tau = 500, 1e-3, 0.7, 0.03
+    wrench = np.tile([p.mass_kg * a, 0.0, p.mass_kg * p.g, 0.0, 0.0, tau], (k, 1))
+    s = simulate(model, np.zeros((k, 4)), p, dt, x0=initial_state(model), wrench=wrench)
+    t = s.t
+    np.testing.assert_allclose(s.pos_w[:, 0], 0.5 * a * t**2, atol=1e-12)
+    np.testing.assert_allclose(s.pos_w[:, 2], 2.0, atol=1e-12)
+    yaw = 2.0 * np.arctan2(s.quat[:, 3], s.quat[:, 0])
+    np.testing.assert_allclose(yaw, 0.5 * tau / p.jz * t**2, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["newton_euler", "paper_eqs"])
+def test_applied_torque_is_taken_into_the_body_frame(model) -> None:
+    """Yawed by +90 deg, body x is world y and body y is world -x: a world torque about +x is a body
+    torque about -y, so the pitch rate falls as -tau / J_y (R t_w instead of R^T t_w would raise it)."""
+    from quadsim.ode import initial_state, simulate
+
+    p = _still()
+    k, dt, tau = 100, 1e-3, 0.02
+    q0 = quat_from_euler321(np.array([0.0, 0.0, np.pi / 2]))
+    wrench = np.tile([0.0, 0.0, p.mass_kg * p.g, tau, 0.0, 0.0], (k, 1))
+    s = simulate(model, np.zeros((k, 4)), p, dt, x0=initial_state(model, quat=q0), wrench=wrench)
+    np.testing.assert_allclose(s.omega_b[-1], [0.0, -tau / p.jy * k * dt, 0.0], atol=1e-12)
+
+
+def test_engine_xfrc_matches_the_exact_model() -> None:
+    """The doublet with a constant applied wrench: the engine (xfrc_applied) and the exact model agree
+    to the rk4 bound; the model without the wrench is far off (so both really apply it)."""
+    from quadsim.crosscheck import differences, fly_engine
+    from quadsim.ode import simulate
+
+    p, sp = QuadParams(), config.build().sim
+    omega = doublet_schedule(p, 10.0, 1e-3, 1.0)
+    wrench = np.tile([3.0, -2.0, 1.0, 0.2, -0.1, 0.05], (omega.shape[0], 1))
+    eng, warnings = fly_engine(omega, p, sp, wrench=wrench)
+    exact = simulate("newton_euler", omega, p, 1e-3, wrench=wrench)
+    dpos, datt = differences(eng, exact)
+    assert warnings == 0 and dpos < BOUND_POS_M["rk4"] and datt < BOUND_ATT_RAD["rk4"]
+    dpos0, _ = differences(eng, simulate("newton_euler", omega, p, 1e-3))
+    assert dpos0 > 0.5  # 1.5 N for 1 s on 2 kg alone moves it 0.75 m
+
+
+def _flown(*sets: str):
+    from quadsim import sim
+
+    cfg = config.resolve(sets=["sim.t_max_s=1", *sets])
+    return sim.run(cfg).traj, cfg
+
+
+def test_replay_of_a_quiet_physical_run_is_exact() -> None:
+    """Physical rotors (small rotor momentum), no disturbance: engine replay, exact model and log agree
+    to round-off over 1 s (measured: engine vs exact 2.9e-12 m, log vs exact 2.8e-12 m, log vs
+    engine 3.7e-15 m); bounds of 1e-9 / 1e-10 / 1e-12 m leave a factor of 30 or more."""
+    from quadsim.crosscheck import replay_log
+
+    traj, cfg = _flown('quad.actuators="physical"', "disturbance.enabled=false")
+    r = replay_log(traj, cfg)
+    assert r["engine_vs_newton_euler"]["max_pos_m"] < 1e-9
+    assert r["logged_vs_newton_euler"]["max_pos_m"] < 1e-10
+    assert r["logged_vs_engine"]["max_pos_m"] < 1e-12
+    assert r["pass"] and r["max_force_n"] == 0.0
+
+
+def test_replay_uses_the_logged_wrench() -> None:
+    """A disturbed physical run (100 N, 50 N m): with the wrench columns the exact model follows the log
+    to 1.6e-9 m over 1 s (bound 1e-8); without them it is off by 2.2 m (bound: more than 0.5 m)."""
+    from quadsim.crosscheck import replay_log
+
+    traj, cfg = _flown('quad.actuators="physical"', "disturbance.enabled=true")
+    with_w = replay_log(traj, cfg)
+    without = replay_log(traj, cfg, use_wrench=False)
+    assert with_w["max_force_n"] > 50.0
+    assert with_w["logged_vs_newton_euler"]["max_pos_m"] < 1e-8
+    assert with_w["logged_vs_engine"]["max_pos_m"] < 1e-12  # the engine's xfrc replay: 1.5e-14 m measured
+    assert without["logged_vs_newton_euler"]["max_pos_m"] > 0.5
+    assert without["logged_vs_engine"]["max_pos_m"] > 0.5  # the engine replay needs it as much
+
+
+def test_replay_drift_of_an_ideal_run_is_the_engine_step_error() -> None:
+    """Ideal rotors: the default run's signed speeds reach 7000 rad/s with |h| = 28 N m s, and the
+    engine's RK4 at 1 ms is off the exact model by 4.7e-6 m after 1 s (disturbances off). The engine
+    replay still reproduces the log (7e-13 m: bound 1e-11), and the Richardson estimate of the
+    engine's own step error (1 ms against 0.5 ms) accounts for the difference to 5 % (measured 0.1 %)."""
+    from quadsim.crosscheck import replay_log
+
+    traj, cfg = _flown("disturbance.enabled=false")
+    r = replay_log(traj, cfg)
+    assert r["max_rotor_momentum_nms"] > 10.0
+    assert r["logged_vs_engine"]["max_pos_m"] < 1e-11
+    e, est = r["engine_vs_newton_euler_1s_pos_m"], r["engine_step_error_1s_pos_m"]
+    assert 1e-7 < e < 1e-4
+    assert abs(e - est) < 0.05 * e
+    assert r["pass"]
+    # a wrong model is not explained by the engine's step: the exact model with 5 % more mass fails
+    import dataclasses
+
+    from quadsim.crosscheck import error_series, logged_states
+    from quadsim.ode import initial_state, simulate
+
+    log = logged_states(traj)
+    heavy = dataclasses.replace(cfg.quad, mass_kg=2.1)
+    x0 = initial_state("newton_euler", log.pos_w[0], log.quat[0], log.vel_w[0], log.omega_b[0])
+    wrong = simulate("newton_euler", traj.omega_rotor[:-1], heavy, 1e-3, x0=x0, substeps=10)
+    assert np.max(error_series(log, wrong)[0]) > 100 * r["bound_1s_pos_m"]
+
+
+def test_replay_rejects_what_it_cannot_replay() -> None:
+    from quadsim.crosscheck import replay_log
+
+    traj, cfg = _flown("disturbance.enabled=false", "sim.t_max_s=0.05")
+    with pytest.raises(ValueError, match="spaced by sim.control_dt_s"):
+        replay_log(traj, config.resolve(sets=["sim.dt_s=0.002", "sim.control_dt_s=0.002"]))
+    with pytest.raises(ValueError, match="at least 2"):
+        replay_log(traj.sliced(1), cfg)
+    om = traj.omega_rotor.copy()
+    om[3, 1] = np.nan
+    import dataclasses
+
+    with pytest.raises(ValueError, match="row 4: omega1..4"):
+        replay_log(dataclasses.replace(traj, omega_rotor=om), cfg)
+
+
+def test_cli_crosscheck_from_csv(tmp_path, capsys) -> None:
+    from quadsim.log import save_csv
+
+    traj, cfg = _flown('quad.actuators="physical"', "disturbance.enabled=true", "sim.t_max_s=0.3")
+    path = tmp_path / "run.csv"
+    save_csv(traj, path, cfg)
+    assert main(["crosscheck", "--from", str(path), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["config_from_csv"] and r["actuators"] == "physical" and r["rows"] == len(traj)
+    assert r["logged_vs_newton_euler"]["max_pos_m"] < 1e-9
+    assert [a["t_s"] for a in r["logged_vs_newton_euler"]["at"]] == pytest.approx([0.1, traj.t[-1] - traj.t[0]])
+    assert main(["crosscheck", "--from", str(path)]) == 0
+    assert "log vs Newton-Euler" in capsys.readouterr().out
+    # a CSV without the wrench columns: refused unless --ignore-wrench
+    lines = path.read_text().splitlines()
+    old = tmp_path / "old.csv"
+    keep = [i for i, c in enumerate(lines[next(i for i, li in enumerate(lines) if not li.startswith("#"))].split(","))
+            if c not in ("fx", "fy", "fz", "tx", "ty", "tz")]
+    old.write_text("\n".join(",".join(li.split(",")[i] for i in keep) for li in lines if not li.startswith("#")) + "\n")
+    assert main(["crosscheck", "--from", str(old), "--set", 'quad.actuators="physical"']) == 2
+    err = capsys.readouterr().err
+    assert "fx..tz" in err and len(err.strip().splitlines()) == 1
+    assert main(["crosscheck", "--from", str(old), "--set", 'quad.actuators="physical"', "--ignore-wrench",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["logged_vs_newton_euler"]["max_pos_m"] > 1e-3
+
+
+@pytest.mark.parametrize("argv", [["--amplitude-deg", "0"], ["--amplitude-deg", "-5"], ["--amplitude-deg", "nan"],
+                                  ["--amplitude-deg", "91"], ["--amplitude-deg", "x"], ["--ignore-wrench"],
+                                  ["--from", "/no/such.csv"]])
+def test_cli_crosscheck_bad_options_exit_2(argv, capsys) -> None:
+    try:
+        rc = main(["crosscheck", *argv])
+    except SystemExit as e:  # argparse's own refusals (a value that is not a number)
+        rc = e.code
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and argv[0] in err
+
+
+def test_cli_amplitude_scales_the_doublet(capsys) -> None:
+    """Amplitude 10 deg: each 1-2-1 sequence takes its angle to 10 deg; roll and pitch overlap, so the
+    largest tilt is a little above it (37.3 deg for the 30 deg default: 12.4 deg here)."""
+    assert main(["crosscheck", "--json", "--amplitude-deg", "10"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["amplitude_deg"] == 10.0 and 10.0 <= r["max_tilt_deg"] <= 13.0 and r["pass"]
