@@ -168,6 +168,34 @@ def expand(spec: Spec) -> list[Run]:
     return runs
 
 
+def is_deterministic(flat: dict[str, Any]) -> bool:
+    """Whether a run's seed changes nothing: no random disturbance and no turbulence (the seed feeds
+    only those two streams, docs/rng.md), so every seed of the same config flies the same run."""
+    return flat["disturbance.enabled"] is False and flat["wind.turbulence"] == "none"
+
+
+def repeated_deterministic(runs: Sequence[Run]) -> tuple[int, int]:
+    """(configs, runs): the deterministic configs (:func:`is_deterministic`) that the sweep flies with
+    more than one seed, and how many of their runs repeat another (identical results)."""
+    groups: dict[str, int] = {}
+    for r in runs:
+        if is_deterministic(r.flat):
+            k = json.dumps({key: v for key, v in r.flat.items() if key != "sim.seed"}, sort_keys=True)
+            groups[k] = groups.get(k, 0) + 1
+    repeated = [n for n in groups.values() if n > 1]
+    return len(repeated), sum(n - 1 for n in repeated)
+
+
+def deterministic_warning(runs: Sequence[Run]) -> str | None:
+    """The one-line warning for :func:`repeated_deterministic`, or None when there is nothing to say."""
+    points, extra = repeated_deterministic(runs)
+    if not points:
+        return None
+    return (f"warning: {points} grid point{'s' if points > 1 else ''} {'are' if points > 1 else 'is'} deterministic "
+            f"(disturbance.enabled = false, wind.turbulence = \"none\") but repeated over seeds: {extra} of the "
+            f"runs are identical copies (give seeds = 1 for them, or turn a random input on)")
+
+
 # ---- running ------------------------------------------------------------------------------------
 COMMIT_AFTER_S = 1.0  # a finished run waits at most this long (plus one timer tick) for its commit
 _STREAM_EVERY_S = 0.25  # workers send finished records to the writer this often

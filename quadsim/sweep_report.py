@@ -6,6 +6,7 @@ run-by-run comparison of two stores. They read a store (:mod:`quadsim.store`) an
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,7 +24,24 @@ EXPORT_METRICS = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j", "miss_
                   "omega_min_radps", "omega_max_radps", "control_steps", "sim_steps")
 
 __all__ = ["EXPORT_METRICS", "compare_stores", "export_columns", "export_csv", "format_summary", "plot_summary",
-           "summarize"]
+           "summarize", "wilson_interval"]
+
+WILSON_Z = 1.959963984540054  # the standard normal's 97.5 % quantile: two-sided 95 % intervals
+
+
+def wilson_interval(k: int, n: int, z: float = WILSON_Z) -> tuple[float, float]:
+    """Wilson score interval (lo, hi) of a binomial proportion k / n (95 % for the default z).
+
+    Unlike the normal approximation p +- z sqrt(p (1 - p) / n) it stays inside [0, 1] and is not
+    empty at k = 0 or k = n: 20 captures of 20 give (0.839, 1.0). n = 0 gives (0, 1).
+    """
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    den = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / den
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, c - h), min(1.0, c + h))
 
 
 def _point_key(grid: dict[str, Any], keys: Sequence[str]) -> str:
@@ -31,8 +49,9 @@ def _point_key(grid: dict[str, Any], keys: Sequence[str]) -> str:
 
 
 def summarize(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str]) -> list[dict[str, Any]]:
-    """Per grid point of the spec: runs stored, captured, errors, capture rate, and t_F statistics
-    (mean, std, 5/50/95th percentiles) over the captured runs."""
+    """Per grid point of the spec: runs stored, captured, errors, capture rate with its Wilson 95 %
+    interval (``capture_lo``, ``capture_hi``), and t_F statistics (mean, std, 5/50/95th percentiles)
+    over the captured runs."""
     with Store(store_path, readonly=True) as st:
         rows = st.rows(r.run_id for r in runs)
     by_point: dict[str, list[dict[str, Any]]] = {}
@@ -52,6 +71,7 @@ def summarize(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str]) 
                                  "diverged": int(sum(r["status"] == "diverged" for r in rs)),
                                  "errors": int(sum(r["status"] == "error" for r in rs))}
         stats["capture_rate"] = stats["captured"] / n if n else None
+        stats["capture_lo"], stats["capture_hi"] = wilson_interval(stats["captured"], n) if n else (None, None)
         if tf.size:
             p5, p50, p95 = np.percentile(tf, [5, 50, 95])
             stats.update(t_final_mean_s=float(tf.mean()), t_final_std_s=float(tf.std(ddof=1)) if tf.size > 1 else 0.0,
@@ -69,13 +89,15 @@ def format_summary(stats: Sequence[dict[str, Any]], keys: Sequence[str]) -> str:
     def f(v: float | None, fmt: str = ".3f") -> str:
         return "-" if v is None else format(v, fmt)
 
-    head = [*keys, "runs", "captured", "timeout", "diverged", "error", "capture rate", "t_F mean s", "t_F std s",
-            "t_F p5 s", "t_F p50 s", "t_F p95 s"]
+    head = [*keys, "runs", "captured", "timeout", "diverged", "error", "capture rate", "capture 95 % CI",
+            "t_F mean s", "t_F std s", "t_F p5 s", "t_F p50 s", "t_F p95 s"]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
     for s in stats:
         cells = [_cell(s["grid"].get(k)) for k in keys]
         cells += [str(s["runs"]), str(s["captured"]), str(s["timeout"]), str(s["diverged"]), str(s["errors"]),
-                  f(s["capture_rate"], ".1%"), f(s["t_final_mean_s"]), f(s["t_final_std_s"]),
+                  f(s["capture_rate"], ".1%"),
+                  "-" if s["capture_lo"] is None else f"{s['capture_lo']:.1%} – {s['capture_hi']:.1%}",
+                  f(s["t_final_mean_s"]), f(s["t_final_std_s"]),
                   f(s["t_final_p5_s"]), f(s["t_final_p50_s"]), f(s["t_final_p95_s"])]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -93,9 +115,13 @@ def _cell(v: Any) -> str:
 
 
 def plot_summary(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str], axis: str,
-                 path: str | Path) -> None:
-    """t_F of the captured runs against one grid axis: each run a dot, the mean +- std a line, one
-    line per combination of the other grid keys. Written with matplotlib's Agg backend."""
+                 path: str | Path) -> dict[str, Any]:
+    """Two panels against one grid axis, one line per combination of the other grid keys: t_F of the
+    captured runs (each run a dot, the mean +- std a line) and the capture rate with its Wilson 95 %
+    interval. The axis is labelled with its unit (quadsim.keys). Written with matplotlib's Agg backend.
+
+    Returns what was drawn: ``xlabel`` and ``capture`` {series label: [(x, rate, lo, hi)]}.
+    """
     if axis not in keys:
         raise ConfigError(f"--axis {axis}: must be one of the spec's grid keys ({', '.join(keys) or 'none'})")
     import matplotlib
@@ -109,12 +135,18 @@ def plot_summary(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str
     numeric = all(isinstance(r.grid[axis], int | float) and not isinstance(r.grid[axis], bool) for r in runs)
     others = [k for k in keys if k != axis]
     series: dict[str, dict[str, list[float]]] = {}
+    counts: dict[str, dict[str, list[int]]] = {}  # label -> x -> [captured, runs]
     for row in rows:
+        label = ", ".join(f"{k}={_cell(row['grid'].get(k))}" for k in others) or "all"
+        c = counts.setdefault(label, {}).setdefault(_cell(row["grid"][axis]), [0, 0])
+        c[0] += row["status"] == "captured"
+        c[1] += 1
         if row["status"] != "captured":
             continue
-        label = ", ".join(f"{k}={_cell(row['grid'].get(k))}" for k in others) or "all"
         series.setdefault(label, {}).setdefault(_cell(row["grid"][axis]), []).append(row["t_final_s"])
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    from quadsim.keys import label as key_label
+
+    fig, (ax, axc) = plt.subplots(2, 1, figsize=(7, 7), dpi=120, sharex=True, height_ratios=(3, 2))
     pos = {x: (float(x) if numeric else i) for i, x in enumerate(xs)}
     for label, pts in series.items():
         xv = [x for x in xs if x in pts]
@@ -123,12 +155,24 @@ def plot_summary(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str
         mean = [float(np.mean(pts[x])) for x in xv]
         std = [float(np.std(pts[x])) for x in xv]
         ax.errorbar([pos[x] for x in xv], mean, yerr=std, marker="o", capsize=3, label=label)
+    drawn: dict[str, Any] = {"xlabel": key_label(axis), "capture": {}}
+    for label, pts in counts.items():
+        xv = [x for x in xs if x in pts]
+        rate = np.array([pts[x][0] / pts[x][1] for x in xv])
+        ci = np.array([wilson_interval(*pts[x]) for x in xv]).reshape(-1, 2)
+        drawn["capture"][label] = [(x, float(r), float(lo), float(hi)) for x, r, (lo, hi) in zip(xv, rate, ci,
+                                                                                                 strict=True)]
+        axc.errorbar([pos[x] for x in xv], 100 * rate, yerr=100 * np.abs(ci.T - rate), marker="o", capsize=3,
+                     label=label)
     if not numeric:
-        ax.set_xticks(range(len(xs)), xs)
-    ax.set_xlabel(axis)
-    ax.set_ylabel("t_F of captured runs, s")
-    ax.set_title(f"engagement time against {axis}")
+        axc.set_xticks(range(len(xs)), xs)
+    axc.set_xlabel(drawn["xlabel"])
+    ax.set_ylabel("t_F of captured runs [s]")
+    axc.set_ylabel("capture rate [%], Wilson 95 %")
+    axc.set_ylim(-5, 105)
+    ax.set_title(f"engagement time and capture rate against {axis}")
     ax.grid(alpha=0.3)
+    axc.grid(alpha=0.3)
     if series:
         ax.legend(fontsize=8)
     fig.tight_layout()
@@ -137,6 +181,7 @@ def plot_summary(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str
             fig.savefig(tmp, format=Path(path).suffix.lstrip(".").lower() or "png")
     finally:
         plt.close(fig)
+    return drawn
 
 
 def export_columns(keys: Sequence[str]) -> list[str]:

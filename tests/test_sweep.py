@@ -294,3 +294,72 @@ def test_resume_over_runs_of_other_code_says_so(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert "1 stored runs of this spec were made by other quadsim code (0.0.1+src.000000000000)" in err
     assert "0 run (0 errors)" in err
+
+
+# ---- conveniences: Wilson intervals, the capture-rate plot, the deterministic-cell warning ----------
+
+@pytest.mark.parametrize(("k", "n"), [(0, 20), (7, 20), (20, 20), (1, 3), (500, 1000)])
+def test_wilson_interval_solves_its_quadratic(k, n) -> None:
+    """The Wilson bounds are the roots p of (k/n - p)^2 = z^2 p (1 - p) / n (an independent form);
+    at k = 0 and k = n the outer bound is 0 or 1 and the inner one z^2/(n+z^2) from it."""
+    z = sweep_report.WILSON_Z
+    lo, hi = sweep_report.wilson_interval(k, n)
+    ph = k / n
+    for p in (lo, hi):
+        assert abs((ph - p) ** 2 - z * z * p * (1 - p) / n) < 1e-12
+    assert lo <= ph <= hi
+    if k == 0:
+        assert lo == 0.0 and hi == pytest.approx(z * z / (n + z * z), rel=1e-12)
+    if k == n:
+        assert hi == 1.0 and lo == pytest.approx(n / (n + z * z), rel=1e-12)
+    assert sweep_report.wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_summary_has_wilson_intervals_and_the_plot_capture_rates(local, tmp_path) -> None:
+    spec_path, store, _ = local
+    spec = sweep.load_spec(spec_path)
+    runs = sweep.expand(spec)
+    keys = list(spec.grid)
+    stats = sweep_report.summarize(runs, store, keys)
+    for s in stats:
+        assert (s["capture_lo"], s["capture_hi"]) == sweep_report.wilson_interval(s["captured"], s["runs"])
+    table = sweep_report.format_summary(stats, keys)
+    assert "capture 95 % CI" in table.splitlines()[0]
+    drawn = sweep_report.plot_summary(runs, store, keys, "platform.speed_kmh", tmp_path / "p.png")
+    assert drawn["xlabel"] == "platform.speed_kmh [km/h]"  # the unit from quadsim.keys
+    by = {(s["grid"]["guidance.law"], _num(s["grid"]["platform.speed_kmh"])): s for s in stats}
+    for label, pts in drawn["capture"].items():
+        law = label.split("=", 1)[1]
+        for x, rate, lo, hi in pts:
+            s = by[(law, float(x))]
+            assert rate == s["capture_rate"] and (lo, hi) == (s["capture_lo"], s["capture_hi"])
+    assert sum(len(p) for p in drawn["capture"].values()) == 4
+
+
+def _num(v) -> float:
+    return float(v)
+
+
+def test_deterministic_points_repeated_over_seeds_warn(tmp_path, capsys) -> None:
+    """Disturbances off and no turbulence: every seed flies the same run, and the sweep says so in one
+    line; the stored runs prove it (identical metrics across seeds)."""
+    quiet = "seeds = 3\n" + BASE + '"disturbance.enabled" = false\n[grid]\n"platform.speed_kmh" = [0, 5]\n'
+    spec_path = _write(tmp_path, quiet)
+    store = tmp_path / "q.sqlite"
+    assert cli.main(["sweep", str(spec_path), "--store", str(store)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    warn = [li for li in err if "warning:" in li]
+    assert len(warn) == 1 and "2 grid points" in warn[0] and "4 of the runs" in warn[0]
+    rows = list(csv.DictReader(io.StringIO(_export(store))))
+    for speed in ("0.0", "5.0"):
+        mine = [r for r in rows if r["platform.speed_kmh"] == speed]
+        assert len(mine) == 3 and len({(r["status"], r["t_final_s"], r["min_miss_m"], r["energy_j"])
+                                       for r in mine}) == 1
+    # a random input on (turbulence), or one seed: no warning
+    for text in ("seeds = 3\n" + BASE + '"disturbance.enabled" = false\n"wind.turbulence" = "light"\n'
+                 '[grid]\n"platform.speed_kmh" = [0, 5]\n',
+                 "seeds = 1\n" + BASE + '"disturbance.enabled" = false\n[grid]\n"platform.speed_kmh" = [0, 5]\n',
+                 SPEC):
+        assert cli.main(["sweep", str(_write(tmp_path, text, "s2.toml")), "--store", str(tmp_path / "x.sqlite"),
+                         "--dry-run"]) == 0
+        assert "warning:" not in capsys.readouterr().err

@@ -25,7 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dry-run", action="store_true", help="print how many runs the spec makes and how many "
                    "are stored; run nothing")
     p.add_argument("--summary", action="store_true", help="print per-grid-point statistics after the sweep")
-    p.add_argument("--plot", metavar="PATH.png", help="draw t_F against the grid axis --axis")
+    p.add_argument("--plot", metavar="PATH.png",
+                   help="draw t_F and the capture rate (Wilson 95 %% intervals) against the grid axis --axis")
     p.add_argument("--axis", metavar="KEY", help="the grid key on the plot's x axis")
     p.set_defaults(func=_sweep)
 
@@ -68,11 +69,13 @@ def _sweep(args: argparse.Namespace) -> int:
                              f"{DRY_RUN_CHECK_MAX} runs: counted, not built)\n")
             return 0
         runs = sweep.expand(spec)
+        _warn_deterministic(runs)
         todo, stored = sweep.pending_runs(runs, args.store)
         sys.stdout.write(f"{args.spec}: {len(runs)} runs{seeds}; {stored} already stored in {args.store}, "
                          f"{len(todo)} to run\n")
         return 0
     runs = sweep.expand(spec)
+    _warn_deterministic(runs)
     batch = args.batch or (16384 if args.backend == "analytic" else 1024)
     rep = sweep.run_sweep(runs, args.store, backend=args.backend, grid_keys=keys, workers=args.workers,
                           batch=batch, scheduler=args.scheduler, chunk=args.chunk)
@@ -89,3 +92,12 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.plot:
         sweep_report.plot_summary(runs, args.store, keys, args.axis, args.plot)
     return 0
+
+
+def _warn_deterministic(runs: list) -> None:
+    """One line on stderr when grid points without any random input are flown once per seed."""
+    from quadsim import sweep
+
+    msg = sweep.deterministic_warning(runs)
+    if msg:
+        sys.stderr.write(f"quadsim sweep: {msg}\n")
