@@ -289,73 +289,6 @@ def format_report(r: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def amplitude_for_tilt(p: QuadParams, tilt_deg: float, dt: float = 1e-3) -> float:
-    """Doublet amplitude (deg) whose max tilt in the exact model of p is tilt_deg (brentq, 1e-6 deg).
-
-    The exact model stands in for the engine here: the two agree to 1e-11 m (rk4).
-    """
-    from scipy.optimize import brentq
-
-    def excess(a: float) -> float:
-        s = simulate("newton_euler", doublet_schedule(p, a, dt), p, dt)
-        return float(np.degrees(np.max(tilt_rad(s.quat)))) - tilt_deg
-
-    return float(brentq(excess, 0.1, 60.0, xtol=1e-6))
-
-
-def tilt_table(tilts_deg: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 45.0, 60.0),
-               p: QuadParams | None = None, sp: SimParams | None = None) -> list[dict[str, float]]:
-    """Engine vs the paper's Eqs. 7-12 as the doublet is scaled to each max tilt (docs/crosscheck.md).
-
-    For each tilt, the amplitude is found with gyro "paper" (so that the engine and Eqs. 7-8 share
-    the gyroscopic sign and the difference is the small-angle reading alone); the same schedule is
-    then also flown with p's own gyro setting. Returns one dict per tilt.
-    """
-    p = p or QuadParams()
-    sp = sp or SimParams()
-    dt = sp.control_dt_s
-    p_pg = dc_replace(p, gyro="paper")
-    rows = []
-    for tilt in tilts_deg:
-        a = amplitude_for_tilt(p_pg, tilt, dt)
-        omega = doublet_schedule(p_pg, a, dt)
-        paper = simulate("paper_eqs", omega, p, dt, substeps=sp.n_substeps)
-        eng_pg, _ = fly_engine(omega, p_pg, sp)
-        exact_pg = simulate("newton_euler", omega, p_pg, dt, substeps=sp.n_substeps)
-        eng, _ = fly_engine(omega, p, sp)
-        sa_pos, sa_att = differences(eng_pg, paper)
-        pe_pos, pe_att = differences(eng, paper)
-        ne_pos, ne_att = differences(eng_pg, exact_pg)
-        rows.append({
-            "tilt_deg": float(np.degrees(np.max(tilt_rad(eng_pg.quat)))),
-            "amplitude_deg": a,
-            "min_rotor_speed_radps": float(np.min(omega)),
-            "small_angle_pos_m": sa_pos,
-            "small_angle_att_deg": float(np.degrees(sa_att)),
-            "engine_vs_newton_euler_pos_m": ne_pos,
-            "gyro": p.gyro,
-            "gyro_tilt_deg": float(np.degrees(np.max(tilt_rad(eng.quat)))),
-            "gyro_pos_m": pe_pos,
-            "gyro_att_deg": float(np.degrees(pe_att)),
-        })
-    return rows
-
-
-def tilt_table_markdown(rows: list[dict[str, float]]) -> str:
-    """The rows of :func:`tilt_table` as a markdown table."""
-    g = rows[0]["gyro"] if rows else "coherent"
-    head = ("| max tilt (deg) | amplitude (deg) | min Ω (rad/s) | Eqs. 7-12 pos err (m) | "
-            "Eqs. 7-12 att err (deg) | engine vs exact (m) | "
-            f"gyro {g}: max tilt (deg) | gyro {g}: pos err (m) | gyro {g}: att err (deg) |")
-    lines = [head, "|" + "---:|" * 9]
-    for r in rows:
-        lines.append(f"| {r['tilt_deg']:.1f} | {r['amplitude_deg']:.2f} | {r['min_rotor_speed_radps']:.1f} | "
-                     f"{r['small_angle_pos_m']:.3g} | {r['small_angle_att_deg']:.3g} | "
-                     f"{r['engine_vs_newton_euler_pos_m']:.1e} | {r['gyro_tilt_deg']:.1f} | "
-                     f"{r['gyro_pos_m']:.3g} | {r['gyro_att_deg']:.3g} |")
-    return "\n".join(lines) + "\n"
-
-
 # ---- replay of a logged run -----------------------------------------------------------------------
 
 REPORT_TIMES_S = (0.1, 0.5, 1.0, 2.0, 4.0, 6.0, 10.0, 20.0, 30.0)  # s, the times the error is shown at
@@ -522,3 +455,71 @@ def format_replay(r: dict[str, Any], source: str = "") -> str:
                  f"{r['engine_vs_newton_euler_1s_pos_m']:.2e} m; the engine's own step error "
                  f"{r['engine_step_error_1s_pos_m']:.2e} m (bound {r['bound_1s_pos_m']:.2e} m = 1e-9 + twice that)")
     return "\n".join(lines) + "\n"
+
+
+def amplitude_for_tilt(p: QuadParams, tilt_deg: float, dt: float = 1e-3) -> float:
+    """Doublet amplitude (deg) whose max tilt in the exact model of p is tilt_deg (brentq, 1e-6 deg).
+
+    The exact model stands in for the engine here: the two agree to 1e-11 m (rk4).
+    """
+    from scipy.optimize import brentq
+
+    def excess(a: float) -> float:
+        s = simulate("newton_euler", doublet_schedule(p, a, dt), p, dt)
+        return float(np.degrees(np.max(tilt_rad(s.quat)))) - tilt_deg
+
+    return float(brentq(excess, 0.1, 60.0, xtol=1e-6))
+
+
+def tilt_table(tilts_deg: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 45.0, 60.0),
+               p: QuadParams | None = None, sp: SimParams | None = None) -> list[dict[str, float]]:
+    """Engine vs the paper's Eqs. 7-12 as the doublet is scaled to each max tilt (docs/crosscheck.md).
+
+    For each tilt, the amplitude is found with gyro "paper" (so that the engine and Eqs. 7-8 share
+    the gyroscopic sign and the difference is the small-angle reading alone); the same schedule is
+    then also flown with p's own gyro setting. Returns one dict per tilt.
+    """
+    p = p or QuadParams()
+    sp = sp or SimParams()
+    dt = sp.control_dt_s
+    p_pg = dc_replace(p, gyro="paper")
+    rows = []
+    for tilt in tilts_deg:
+        a = amplitude_for_tilt(p_pg, tilt, dt)
+        omega = doublet_schedule(p_pg, a, dt)
+        paper = simulate("paper_eqs", omega, p, dt, substeps=sp.n_substeps)
+        eng_pg, _ = fly_engine(omega, p_pg, sp)
+        exact_pg = simulate("newton_euler", omega, p_pg, dt, substeps=sp.n_substeps)
+        eng, _ = fly_engine(omega, p, sp)
+        sa_pos, sa_att = differences(eng_pg, paper)
+        pe_pos, pe_att = differences(eng, paper)
+        ne_pos, ne_att = differences(eng_pg, exact_pg)
+        rows.append({
+            "tilt_deg": float(np.degrees(np.max(tilt_rad(eng_pg.quat)))),
+            "amplitude_deg": a,
+            "min_rotor_speed_radps": float(np.min(omega)),
+            "small_angle_pos_m": sa_pos,
+            "small_angle_att_deg": float(np.degrees(sa_att)),
+            "engine_vs_newton_euler_pos_m": ne_pos,
+            "gyro": p.gyro,
+            "gyro_tilt_deg": float(np.degrees(np.max(tilt_rad(eng.quat)))),
+            "gyro_pos_m": pe_pos,
+            "gyro_att_deg": float(np.degrees(pe_att)),
+        })
+    return rows
+
+
+def tilt_table_markdown(rows: list[dict[str, float]]) -> str:
+    """The rows of :func:`tilt_table` as a markdown table."""
+    g = rows[0]["gyro"] if rows else "coherent"
+    head = ("| max tilt (deg) | amplitude (deg) | min Ω (rad/s) | Eqs. 7-12 pos err (m) | "
+            "Eqs. 7-12 att err (deg) | engine vs exact (m) | "
+            f"gyro {g}: max tilt (deg) | gyro {g}: pos err (m) | gyro {g}: att err (deg) |")
+    lines = [head, "|" + "---:|" * 9]
+    for r in rows:
+        lines.append(f"| {r['tilt_deg']:.1f} | {r['amplitude_deg']:.2f} | {r['min_rotor_speed_radps']:.1f} | "
+                     f"{r['small_angle_pos_m']:.3g} | {r['small_angle_att_deg']:.3g} | "
+                     f"{r['engine_vs_newton_euler_pos_m']:.1e} | {r['gyro_tilt_deg']:.1f} | "
+                     f"{r['gyro_pos_m']:.3g} | {r['gyro_att_deg']:.3g} |")
+    return "\n".join(lines) + "\n"
+
