@@ -522,4 +522,3 @@ def tilt_table_markdown(rows: list[dict[str, float]]) -> str:
                      f"{r['engine_vs_newton_euler_pos_m']:.1e} | {r['gyro_tilt_deg']:.1f} | "
                      f"{r['gyro_pos_m']:.3g} | {r['gyro_att_deg']:.3g} |")
     return "\n".join(lines) + "\n"
-
