@@ -54,13 +54,16 @@ def test_allowed_values_come_from_the_validation():
     assert rows["quad.kx"].allowed == "a finite number >= 0"
     assert "180" in rows["control.tilt_max_deg"].allowed  # the upper bound found by the +1e300 probe
     assert rows["control.gravity_ff"].allowed == "true or false"
-    # every listed string choice builds, and a value outside it is refused
+    # every listed string choice passes the key's own check (a choice may need another key, as
+    # platform.path = "table" needs platform.table_csv), and a value outside it is refused
     for k, r in rows.items():
         if r.type == "str" and r.allowed.startswith("one of "):
             for choice in r.allowed[len("one of "):].split(" | "):
-                if k == "sim.integrator" or choice:
+                try:
                     config.build({k: choice})
-            with pytest.raises(config.ConfigError):
+                except config.ConfigError as e:
+                    assert "must be one of" not in str(e), e
+            with pytest.raises(config.ConfigError, match=f"{k} = 'no-such-choice': must be one of"):
                 config.build({k: "no-such-choice"})
 
 
