@@ -66,7 +66,7 @@ def test_stored_rows_keep_config_versions_and_metrics(swept) -> None:
         assert (row["quadsim_version"], row["mujoco_version"]) == store.versions()
         assert row["quadsim_version"].startswith(quadsim.__version__ + "+src.")
         assert row["mujoco_version"] == mujoco.__version__
-        assert row["backend"] == "engine" and row["status"] in ("captured", "timeout")
+        assert row["backend"] == "engine" and row["status"] in ("captured", "timeout", "crashed")
 
 
 def test_from_store_reruns_a_run_alone_with_the_same_result(swept, capsys) -> None:

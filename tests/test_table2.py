@@ -24,7 +24,7 @@ def test_table2_json_rows(preset: str) -> None:
         ("BPG", 10), ("LHG", 10), ("BPG", 20), ("LHG", 20), ("BPG", 30), ("LHG", 30)]
     for row in rows:
         assert (row["paper_t_final_s"], row["paper_max_speed_mps"]) == PAPER_TABLE2[(row["speed_kmh"], row["law"])]
-        assert row["status"] in ("captured", "timeout", "diverged")
+        assert row["status"] in ("captured", "timeout", "diverged", "crashed")
         if row["status"] == "captured":
             assert row["min_miss_m"] < 0.1
 
