@@ -21,8 +21,8 @@ Figures (physics steps per wall second unless noted):
 - ``table2_wall_s``: ``quadsim.table2.run_table2()`` (six runs in this process) after a warm-up.
 
 Bare and closed-loop figures are measured in alternating rounds and the medians kept, so load from
-other processes hits both alike. Goals (issue 5): single >= 40 % of bare mj_step, batch >= 70 % of
-bare Batch.step, analytic >= 4.5 M steps/s, Table 2 <= 2 s.
+other processes hits both alike. Goals: single >= 40 % of bare mj_step, batch >= 70 % of bare
+Batch.step, analytic >= 6 M steps/s (issue 10; 4.5 M before), Table 2 <= 2 s.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported, for quad
 # The physical vehicle in wind: motor lag, priority allocation, Dryden turbulence (issue 11's cost bound)
 PHYSICAL = ("x500", ("wind.mean_mps=[4, 0, 0]", 'wind.turbulence="moderate"'))
 
-GOALS = {"single_over_bare": 0.40, "batch_over_bare_batch": 0.70, "analytic_batch_steps_per_s": 4.5e6,
+GOALS = {"single_over_bare": 0.40, "batch_over_bare_batch": 0.70, "analytic_batch_steps_per_s": 6.0e6,
          "table2_wall_s": 2.0}
 
 
