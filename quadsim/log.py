@@ -1,9 +1,11 @@
 """An engagement's history: one row per control step, and its CSV form.
 
 Shapes are time-first for one run, ``(T, ...)``; a batch keeps ``(N, T, ...)`` and slices runs out.
-The trajectory CSV: the config the run was made with as comment lines (``# quadsim 0.1.0``, then
-``# key = value`` for every key, TOML values; absent in CSVs written before it or without a config),
-a header line, then one row per control step with the columns
+The trajectory CSV: a header line, one row per control step with the columns below, then the config
+the run was made with as comment lines at the end (``# quadsim 0.1.0``, then ``# key = value`` for
+every key, TOML values; absent in CSVs written before it or without a config). The header stays the
+first line (what readers of the columns rely on); readers of the rows skip ``#`` lines
+(``numpy.loadtxt`` does by default, ``pandas.read_csv(..., comment="#")``). Columns:
 
 
     t, x, y, z, vx, vy, vz, phi, theta, psi, xT, yT, zT, omega1, omega2, omega3, omega4,
@@ -120,7 +122,7 @@ def _toml_value(v: Any) -> str:
 
 
 def config_lines(cfg: Any) -> list[str]:
-    """The comment lines that head a trajectory CSV: ``# quadsim VERSION``, then ``# key = value``."""
+    """The comment lines that close a trajectory CSV: ``# quadsim VERSION``, then ``# key = value``."""
     import quadsim
     from quadsim.config import to_flat
 
@@ -128,14 +130,21 @@ def config_lines(cfg: Any) -> list[str]:
 
 
 def _comment_lines(path: Path) -> list[str]:
-    """The leading ``#`` lines of a CSV (without their newlines)."""
-    out = []
+    """The ``#`` lines of a CSV, wherever they are (without their newlines): the config lines that
+    :func:`save_csv` writes after the rows (or above the header, as CSVs of an earlier version had)."""
+    with path.open(newline="") as f:
+        return [line.rstrip("\r\n") for line in f if line.startswith("#")]
+
+
+def _leading_comments(path: Path) -> int:
+    """How many ``#`` lines stand above the header."""
+    n = 0
     with path.open(newline="") as f:
         for line in f:
             if not line.startswith("#"):
                 break
-            out.append(line.rstrip("\r\n"))
-    return out
+            n += 1
+    return n
 
 
 def csv_columns(path: str | Path) -> list[str]:
@@ -174,13 +183,13 @@ def read_csv_config(path: str | Path) -> dict[str, Any] | None:
 
 
 def save_csv(traj: Trajectory, path: str | Path, cfg: Any = None) -> None:
-    """Write the trajectory CSV (config lines when ``cfg`` is given, header, one row per control step);
+    """Write the trajectory CSV (header, one row per control step, then the config lines when ``cfg``);
     the numbers round-trip to 17 digits.
 
     Parameters
     ----------
     traj : the run's log. path : the CSV. cfg : the run's :class:`quadsim.config.Config`, written as
-        ``# key = value`` lines above the header (``render --from``, ``plot --from`` and
+        ``# key = value`` lines after the rows (``render --from``, ``plot --from`` and
         ``crosscheck --from`` read it back); None writes no config.
 
     Written atomically (:func:`quadsim.atomic.atomic_write`): a failure (a full disk, an interrupt)
@@ -193,12 +202,12 @@ def save_csv(traj: Trajectory, path: str | Path, cfg: Any = None) -> None:
     data = traj.table()
     head = config_lines(cfg) if cfg is not None else []
     with atomic_write(path, newline="") as f:
-        for line in head:
-            f.write(line + "\n")
-        w = csv.writer(f)
+        w = csv.writer(f)  # csv's own line ends (\r\n), as every quadsim CSV before
         w.writerow(CSV_COLUMNS)
         for row in data:
             w.writerow([repr(float(v)) for v in row])
+        for line in head:
+            f.write(line + "\r\n")
 
 
 @overload
@@ -208,19 +217,19 @@ def load_csv(path: str | Path, with_config: Literal[True]) -> tuple[Trajectory, 
 
 
 def load_csv(path: str | Path, with_config: bool = False) -> Trajectory | tuple[Trajectory, dict[str, Any] | None]:
-    """Read a trajectory CSV written by :func:`save_csv` (extra columns are ignored; leading ``#``
-    lines are the config, see :func:`read_csv_config`).
+    """Read a trajectory CSV written by :func:`save_csv` (extra columns are ignored; ``#`` lines are
+    the config, see :func:`read_csv_config`).
 
     Returns the Trajectory, or ``(Trajectory, dotted config or None)`` with ``with_config``.
     Raises ValueError naming the first missing column.
     """
     path = Path(path)
-    n_comments = len(_comment_lines(path))
+    n_comments = _leading_comments(path)
     header = csv_columns(path)
     missing = [c for c in CSV_COLUMNS[:17] if c not in header]
     if missing:
         raise ValueError(f"{path}: not a quadsim trajectory CSV (no column {missing[0]!r})")
-    data = np.loadtxt(path, delimiter=",", skiprows=n_comments + 1, ndmin=2, comments=None)
+    data = np.loadtxt(path, delimiter=",", skiprows=n_comments + 1, ndmin=2, comments="#")
     col = {c: data[:, header.index(c)] if c in header else None for c in CSV_COLUMNS}
     n = data.shape[0]
 

@@ -129,10 +129,13 @@ def test_trajectory_csv_carries_its_config(tmp_path) -> None:
     tr = sim.run(cfg).traj
     save_csv(tr, tmp_path / "t.csv", cfg)
     lines = (tmp_path / "t.csv").read_text().splitlines()
-    assert lines[0].startswith("# quadsim ")
+    assert lines[0].split(",")[:4] == ["t", "x", "y", "z"]  # the header stays the first line (the contract)
     n = len(config.KEYS)
-    assert all(li.startswith("# ") and " = " in li for li in lines[1:n + 1])
-    assert lines[n + 1].split(",")[:4] == ["t", "x", "y", "z"]  # the columns follow, unchanged
+    assert lines[-n - 1].startswith("# quadsim ")  # the config closes the file
+    assert all(li.startswith("# ") and " = " in li for li in lines[-n:])
+    assert len(lines) == 1 + len(tr) + n + 1
+    np.testing.assert_array_equal(np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1, ndmin=2),
+                                  tr.table())  # plain numpy reads the rows (it skips '#' lines)
     flat = read_csv_config(tmp_path / "t.csv")
     assert flat == config.to_flat(cfg)  # every key, values bit-exact (a float to 17 digits, a list, a string)
     assert config.build(flat) == cfg
@@ -200,8 +203,8 @@ def test_cli_run_json_and_trajectory(tmp_path) -> None:
         assert key in out
     assert out["status"] == "timeout" and out["sim_steps"] == 1000
     lines = (tmp_path / "t.csv").read_text().splitlines()
-    assert lines[0].startswith("# quadsim ") and "# sim.t_max_s = 1.0" in lines  # the config, then the columns
-    header = next(li for li in lines if not li.startswith("#")).split(",")
+    assert lines[0].startswith("t,x,y,z") and "# sim.t_max_s = 1.0" in lines  # the columns, the config last
+    header = lines[0].split(",")
     assert header[:17] == "t,x,y,z,vx,vy,vz,phi,theta,psi,xT,yT,zT,omega1,omega2,omega3,omega4".split(",")
 
 
