@@ -14,7 +14,7 @@ import sys
 import threading
 
 from quadsim.commands._common import add_config_args, load_trajectory
-from quadsim.errors import ConfigError, StoreLocked, Terminated, UserError
+from quadsim.errors import ConfigError, StoreLocked, Terminated, UserError, request_stop
 
 COMMANDS = ("run", "table2", "crosscheck", "render", "plot", "sweep", "export", "config", "view")
 __all__ = ["COMMANDS", "ConfigError", "UserError", "add_config_args", "load_trajectory", "main", "make_parser"]
@@ -68,7 +68,13 @@ def _on_user_path(e: OSError, paths: list[str]) -> str | None:
 
 
 def _raise_terminated(signum: int, frame: object) -> None:
+    request_stop(signum)
     raise Terminated(signum)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    request_stop(signum)
+    raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,9 +88,11 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = make_parser()
     args = parser.parse_args(argv)
-    old_term = None
+    old_term = old_int = None
     if threading.current_thread() is threading.main_thread():
         old_term = signal.signal(signal.SIGTERM, _raise_terminated)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when SIGINT is ignored
+            old_int = signal.signal(signal.SIGINT, _raise_interrupt)
     try:
         rc = args.func(args)
     except (ConfigError, UserError) as e:
@@ -112,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
     return int(rc or 0)
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from quadsim import disturbance, kernel, loop, scenario
 from quadsim.config import Config
+from quadsim.errors import check_stop
 from quadsim.layout import NCOL, PATH, P, S
 from quadsim.log import from_table
 from quadsim.schema import Status, error_record, record_from_state
@@ -164,6 +165,7 @@ class Driver:
         self.fill(range(self.n), jobs, on_result)
         while self.live:
             n_run = self.period()
+            check_stop()  # a signal's exception can be lost on its way out of a C extension: ask again
             if n_run < self.live:
                 freed = self.collect(on_result)
                 if freed:

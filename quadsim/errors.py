@@ -25,4 +25,26 @@ class Terminated(BaseException):
     ``except Exception`` of a run swallows it, and so that ``finally`` blocks keep what is finished."""
 
 
-__all__ = ["ConfigError", "StoreLocked", "Terminated", "UserError"]
+_STOP: list[int] = []  # the signal that asked the process to stop (SIGINT 2, SIGTERM 15), once set
+
+
+def request_stop(signum: int) -> None:
+    """Remember that a signal asked the process to stop (the CLI's handlers call this before raising)."""
+    if not _STOP:
+        _STOP.append(int(signum))
+
+
+def check_stop() -> None:
+    """Raise KeyboardInterrupt (SIGINT) or :class:`Terminated` (SIGTERM) again if a stop was requested.
+
+    The loops call it between control periods: the exception the signal handler raised can land in a
+    place that does not let it through (a C extension's callback, a library's cleanup), and a stop must
+    not be lost there.
+    """
+    if _STOP:
+        if _STOP[0] == 15:
+            raise Terminated(15)
+        raise KeyboardInterrupt
+
+
+__all__ = ["ConfigError", "StoreLocked", "Terminated", "UserError", "check_stop", "request_stop"]

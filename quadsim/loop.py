@@ -21,6 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
+from quadsim.errors import check_stop
 from quadsim.layout import S
 from quadsim.schema import Status
 
@@ -69,7 +70,7 @@ def advance(backend: Backend, runs: Runs, nmax: int, stop_on_end: bool = False) 
 def run_to_end(backend: Backend, runs: Runs, chunk: int = SINGLE_CHUNK) -> None:
     """Advance until no run is RUNNING, ``chunk`` periods per call (Python sees signals in between)."""
     while advance(backend, runs, chunk) > 0:
-        pass
+        check_stop()  # a stop requested by a signal (quadsim.errors) is never lost between calls
 
 
 def finish(backend: Backend, runs: Runs, slot: int) -> np.ndarray:

@@ -491,9 +491,27 @@ def _drain(get: Callable[[], list[Any]]) -> list[tuple[int, int, dict[str, Any]]
     return out
 
 
+_QUIET_TRACKER = "ignore::UserWarning:multiprocessing.resource_tracker"
+
+
+def _quiet_resource_tracker() -> None:
+    """Keep multiprocessing's resource tracker from printing its "leaked semaphore" warnings when a sweep
+    is stopped by a signal: its worker processes are killed, not drained (their semaphores are the
+    ones it then reports), and the user who pressed Ctrl-C gets the one line ``interrupted``. The
+    tracker is a child Python process started with this interpreter's ``-W`` options
+    (``sys.warnoptions``) and environment, so the filter goes into both before any worker starts."""
+    if _QUIET_TRACKER not in sys.warnoptions:
+        sys.warnoptions.append(_QUIET_TRACKER)
+    have = os.environ.get("PYTHONWARNINGS", "")
+    if _QUIET_TRACKER not in have.split(","):
+        os.environ["PYTHONWARNINGS"] = f"{have},{_QUIET_TRACKER}" if have else _QUIET_TRACKER
+
+
 def _run_pool(todo: list[Run], committer: _Committer, backend: str, batch: int, workers: int,
               chunk: int | None, platform_fn: Callable | None = None) -> None:
     import multiprocessing as mp
+
+    _quiet_resource_tracker()
     import queue as queue_mod
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -545,6 +563,7 @@ def _run_dask(todo: list[Run], committer: _Committer, backend: str, batch: int, 
         from dask.distributed import Client, LocalCluster, Queue, wait
     except ImportError:  # pragma: no cover - dask is the "cluster" extra
         raise ConfigError("--scheduler: needs dask[distributed] (pip install 'quadsim[cluster]')") from None
+    _quiet_resource_tracker()
     cluster = None
     if scheduler == "local":
         cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
