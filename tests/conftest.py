@@ -17,15 +17,26 @@ def rng() -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(12345))
 
 
-@pytest.fixture()
-def tiny_fs(tmp_path):
-    """A 64 KiB tmpfs for full-disk cases (needs root); skipped where the machine does not allow one."""
+def _small_tmpfs(tmp_path, size: str):  # noqa: ANN001, ANN202
+    """A tmpfs of ``size`` (needs root) for full-disk cases; skipped where the machine does not allow one."""
     d = tmp_path / f"fs{uuid.uuid4().hex[:6]}"
     d.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(d)], capture_output=True, text=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(d)], capture_output=True, text=True)
     if r.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here: {r.stderr.strip() or r.returncode}")
+        pytest.skip(f"cannot mount a small tmpfs here (needs root): {(r.stderr or r.stdout).strip() or r.returncode}")
     try:
         yield d
     finally:
         subprocess.run(["umount", "-l", str(d)], check=False)
+
+
+@pytest.fixture()
+def tiny_fs(tmp_path):
+    """A 64 KiB tmpfs for full-disk cases."""
+    yield from _small_tmpfs(tmp_path, "64k")
+
+
+@pytest.fixture()
+def tiny_disk(tmp_path):
+    """An 8 KiB tmpfs (two pages): room for the old file and a probe, not for a video."""
+    yield from _small_tmpfs(tmp_path, "8k")

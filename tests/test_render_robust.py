@@ -192,20 +192,6 @@ def test_a_finished_video_replaces_the_old_file_with_the_users_mode(tmp_path):
 # --------------------------------------------------------------------------------- EGL: full disk
 
 
-@pytest.fixture
-def tiny_disk(tmp_path):
-    """An 8 KiB tmpfs (two pages): room for the old file and a probe, not for a video."""
-    d = tmp_path / "tiny"
-    d.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8k", "tmpfs", str(d)], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here (needs root): {(r.stderr or r.stdout).strip()}")
-    try:
-        yield d
-    finally:
-        subprocess.run(["umount", str(d)], check=False)
-
-
 @pytest.mark.render
 @pytest.mark.parametrize("suffix", [".mp4", ".gif"])
 def test_full_disk_exits_2_and_keeps_the_old_video(suffix, tiny_disk, csv4, capsys):
