@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -57,11 +58,14 @@ def table2_row(conf: int, label: str, law: str, v: int, m: dict[str, Any]) -> di
     }
 
 
+def _cell(v: float | None, fmt: str | None = None, default: str = ".3f") -> str:
+    """A table cell: "-" for a missing value, else v formatted (``fmt``, or the table's ``default``)."""
+    return "-" if v is None else format(v, fmt or default)
+
+
 def format_table(rows: list[dict[str, Any]], preset: str) -> str:
     """A readable (markdown) table with the differences from the paper."""
-    def f(v: float | None, fmt: str = ".3f") -> str:
-        return "-" if v is None else format(v, fmt)
-
+    f = functools.partial(_cell, default=".3f")
     lines = [f"Table 2, preset {preset}", "",
              "| conf | law | v_T km/h | status | t_F s | paper t_F s | diff s | max speed m/s | "
              "paper m/s | diff m/s | min miss m |",
@@ -88,9 +92,7 @@ def run_compare(presets: list[str], sets: list[str] | None = None, config_file: 
 
 def format_compare(out: dict[str, Any]) -> str:
     """The comparison as one markdown table: t_F, max speed, status and sat_fraction per preset."""
-    def f(v: float | None, fmt: str = ".2f") -> str:
-        return "-" if v is None else format(v, fmt)
-
+    f = functools.partial(_cell, default=".2f")
     presets = out["presets"]
     head = "| conf | law | v_T km/h | paper t_F / v_max | " + " | ".join(
         f"{p}: t_F s / v_max m/s / status / sat" for p in presets) + " |"
@@ -216,9 +218,7 @@ def run_table2_seeds(preset: str | None = None, n: int = 100, backend: str = "en
 
 def format_seeds_table(rows: list[dict[str, Any]], preset: str, n: int, backend: str) -> str:
     """The distributions as a markdown table (t_F over captured runs; capture rate with Wilson 95 %)."""
-    def f(v: float | None, fmt: str = ".2f") -> str:
-        return "-" if v is None else format(v, fmt)
-
+    f = functools.partial(_cell, default=".2f")
     lines = [f"Table 2 over seeds 0..{n - 1}, preset {preset}, backend {backend}", "",
              "| conf | law | v_T km/h | captured (95 % CI) | t_F mean s | std s | p05 s | p50 s | p95 s | "
              "paper t_F s | paper pct | max speed p50 m/s | paper m/s |",
