@@ -48,7 +48,8 @@ METRIC_KEYS = ("status", *METRIC_NAMES)
 
 def model_key(cfg: Config) -> tuple:
     """What makes runs share a Batch: the fields the MjModel is built from, and the substep count."""
-    return (cfg.quad, cfg.sim.dt_s, cfg.sim.integrator, cfg.sim.n_substeps)
+    td = cfg.touchdown if cfg.sim.mode == "touchdown" else None
+    return (cfg.quad, cfg.sim.dt_s, cfg.sim.integrator, cfg.sim.n_substeps, cfg.sim.mode, td)
 
 
 def _as_config(c: Config | dict[str, Any]) -> Config:
@@ -78,7 +79,7 @@ def run_engine(cfgs: Sequence[Config], batch: int = 1024, *, nthread: int = 0, c
         cfg0 = cfgs[members[0]]
         t0 = time.perf_counter()
         try:
-            m, idx = engine.model_for(cfg0.quad, cfg0.sim)
+            m, idx = engine.model_of(cfg0)
             nslots = slots_for([cfgs[i] for i in members], batch, trajectories)
             phys = engine.BatchEngine(m, idx, nslots, key[3], nthread)
         except Exception as e:  # noqa: BLE001 - the whole group shares the failing model

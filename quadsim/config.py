@@ -30,6 +30,7 @@ from quadsim.params import (
     SimParams,
 )
 from quadsim.presets import preset_overrides
+from quadsim.touchdown import TouchdownParams
 from quadsim.wind import WindParams
 
 __all__ = ["KEYS", "SECTIONS", "Config", "ConfigError", "build", "check_key", "flatten", "load_toml", "parse_set",
@@ -43,6 +44,7 @@ SECTIONS: dict[str, type] = {
     "control": ControlParams,
     "disturbance": DisturbanceParams,
     "wind": WindParams,
+    "touchdown": TouchdownParams,
 }
 
 
@@ -57,6 +59,7 @@ class Config:
     control: ControlParams = dataclasses.field(default_factory=ControlParams)
     disturbance: DisturbanceParams = dataclasses.field(default_factory=DisturbanceParams)
     wind: WindParams = dataclasses.field(default_factory=WindParams)
+    touchdown: TouchdownParams = dataclasses.field(default_factory=TouchdownParams)
 
 
 def _field_types(cls: type) -> dict[str, Any]:

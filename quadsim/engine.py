@@ -35,6 +35,7 @@ from quadsim.layout import NCOL, S
 from quadsim.model import ModelIndex, build_model
 from quadsim.params import INTEGRATORS, QuadParams, SimParams
 from quadsim.schema import Status
+from quadsim.touchdown import TouchdownParams
 
 
 def _libmujoco() -> ctypes.CDLL:
@@ -60,16 +61,23 @@ _mj_step.restype = None
 
 
 @functools.lru_cache(maxsize=16)
-def model_for(quad: QuadParams, sim: SimParams) -> tuple[mujoco.MjModel, ModelIndex]:
-    """The compiled model of a parameter set (cached: parameters are frozen and hashable)."""
-    return build_model(quad, sim)
+def model_for(quad: QuadParams, sim: SimParams, td: TouchdownParams | None = None) -> tuple[mujoco.MjModel, ModelIndex]:
+    """The compiled model of a parameter set (cached: parameters are frozen and hashable); ``td`` is only
+    read when ``sim.mode = "touchdown"``."""
+    return build_model(quad, sim, td)
 
 
-def initial_qpos_qvel(m: mujoco.MjModel, idx: ModelIndex, pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+def model_of(cfg) -> tuple[mujoco.MjModel, ModelIndex]:  # noqa: ANN001 - quadsim.config.Config
+    """The compiled model of a config (:func:`model_for` with what of the config the model depends on)."""
+    return model_for(cfg.quad, cfg.sim, cfg.touchdown if cfg.sim.mode == "touchdown" else None)
+
+
+def initial_qpos_qvel(m: mujoco.MjModel, idx: ModelIndex, pos: tuple[float, float, float] | None = None
                       ) -> tuple[np.ndarray, np.ndarray]:
-    """Sec. 8's start: point C at rest at the origin, level, rotors stopped."""
+    """Sec. 8's start: point C at rest at the origin, level, rotors stopped (in the touchdown model C
+    stands on its gear on the ground: ``idx.start_z`` above the origin)."""
     qpos = m.qpos0.copy()
-    qpos[idx.qpos_root : idx.qpos_root + 7] = [*pos, 1.0, 0.0, 0.0, 0.0]
+    qpos[idx.qpos_root : idx.qpos_root + 7] = [*(pos or (0.0, 0.0, idx.start_z)), 1.0, 0.0, 0.0, 0.0]
     return qpos, np.zeros(m.nv)
 
 
@@ -275,4 +283,4 @@ def bare_batch_rate(m: mujoco.MjModel, key: int, n: int, seconds: float) -> floa
 
 
 __all__ = ["BatchEngine", "SingleEngine", "bare_batch_rate", "bare_step_rate", "fly_schedule", "initial_qpos_qvel",
-           "model_for", "mj_step_rates", "warnings_raised"]
+           "model_for", "model_of", "mj_step_rates", "warnings_raised"]

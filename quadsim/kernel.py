@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from quadsim import allocation, disturbance, frames, guidance, mixer, motor, plant, scenario, wind
+from quadsim import allocation, disturbance, frames, guidance, mixer, motor, plant, scenario, touchdown, wind
 from quadsim import control as ctl
 from quadsim.config import Config
 from quadsim.disturbance import hold_steps
@@ -45,10 +45,12 @@ from quadsim.layout import (
     LIMITS,
     LOG,
     LOS,
+    MODE,
     NCOL,
     NO_ROOT,
     NV,
     PATH,
+    PHASE,
     SPEED,
     STARTUP,
     THRUST,
@@ -86,7 +88,8 @@ def pack(cfg: Config) -> np.ndarray:
         "ACCEL": gd.accel_mps2, "NOROOT": code(NO_ROOT, gd.lhg_no_root, "guidance.lhg_no_root"),
         "STARTUP": code(STARTUP, gd.startup, "guidance.startup"), "VPE": gd.v_pe_mps, "TE": gd.t_e_s,
         "DT": sp.control_dt_s, "TMAX": sp.t_max_s, "KMAX": float(log_rows_needed(cfg)),
-        "CAPTURE": sp.capture_m, "DIVERGE": sp.divergence_m, "VMAXRUN": sp.max_speed_mps, "CRASHZ": sp.crash_z_m,
+        "CAPTURE": sp.capture_m if sp.mode == "intercept" else -1.0,  # a touchdown does not end at capture
+        "DIVERGE": sp.divergence_m, "VMAXRUN": sp.max_speed_mps, "CRASHZ": sp.crash_z_m,
         "HOLD": float(hold_steps(dp, sp.control_dt_s)),
         "SEEDHI": seed_hi, "SEEDLO": seed_lo, "DISTON": float(dp.enabled),
         "DIST": code(DIST, dp.distribution, "disturbance.distribution"), "FMAX": dp.force_max_n,
@@ -96,6 +99,7 @@ def pack(cfg: Config) -> np.ndarray:
         "ADN": motor.decay_s(sp.control_dt_s, q.motor_tau_down_s),
         **dict(zip(("WON", "WMX", "WMY", "WMZ", "WSIGW", "WVMIN", "WHMIN"), wind.pack(cfg.wind), strict=True)),
         "LHGSPD": code(LHG_SPEED, gd.lhg_speed, "guidance.lhg_speed"),
+        **touchdown.pack_values(cfg.touchdown, sp.mode),
     }
     p = np.zeros(NP)
     p[:NV] = plant.vehicle_row(q)
@@ -113,6 +117,8 @@ def initial_state(n: int) -> np.ndarray:
     s[:, S.OMAX] = -np.inf
     s[:, S.TFINAL] = np.nan
     s[:, S.MISS] = np.nan
+    for name in ("TDT", "TDVZ", "TDVXY", "TDOFF", "TDTILT", "ONDECK"):
+        s[:, getattr(S, name)] = np.nan
     return s
 
 
@@ -123,6 +129,7 @@ def model_indices(idx) -> np.ndarray:  # noqa: ANN001 - quadsim.model.ModelIndex
     a[I.QVR1 : I.QVR1 + 4] = idx.qvel_rotor
     a[I.QPR1 : I.QPR1 + 4] = idx.qpos_rotor
     a[I.MOCAP], a[I.BODY] = idx.mocap_platform, idx.body_quad
+    a[I.QPDK], a[I.QVDK] = idx.qpos_deck, idx.qvel_deck
     return a
 
 
@@ -405,7 +412,7 @@ def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, wind_w, mocap_pos, m
 
 @njit(cache=True, inline="always")
 def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd, icpt, miss, qpos, i, idx,  # noqa: ANN001
-             wind_w, wrench):
+             wind_w, wrench, phase):
     """One row of the trajectory (quadsim.layout.LOG); vectors come as tuples."""
     row[LOG.t] = t
     row[LOG.x], row[LOG.y], row[LOG.z] = pos
@@ -426,6 +433,7 @@ def _log_row(row, t, pos, vel, euler, pos_t, om, quat, rates, vel_t, yawt, vcmd,
     row[LOG.wind_x], row[LOG.wind_y], row[LOG.wind_z] = wind_w
     for j in range(6):
         row[LOG.fx + j] = wrench[j]
+    row[LOG.phase] = phase
 
 
 _NO_TABLE = np.zeros((1, 1, 7))
@@ -472,6 +480,15 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
         status, speed = _observe(p, s, t, x, y, z, vx, vy, vz, wp, wq, wr, qn, miss)
         if status != ST.DIVERGED:
             qw, qx, qy, qz = qw / qn, qx / qn, qy / qn, qz / qn
+        land = p[P.MODE] == MODE.touchdown
+        switched = False
+        tvx = tvy = tvz = math.nan
+        if land and status == ST.RUNNING:
+            if I_[I.QPDK] < 0:  # a touchdown row on a model without the deck's joints
+                status = ST.ERROR
+            else:
+                status, _ph, switched, tvx, tvy, tvz = touchdown.phase_step_s(
+                    p, s, t, x, y, z, vx, vy, vz, qw, qx, qy, qz, xt, yt, zt, vtx, vty, vtz, yawt, dt)
         sphi, cphi, sth, cth = frames.euler321_sc_s(qw, qx, qy, qz)
         # the Euler angles themselves only where a stage or the log reads them (three transcendental calls)
         phi = theta = psi = math.nan
@@ -484,21 +501,37 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
         for j in range(4):
             om[j] = s[S.OM1 + j]
         if status == ST.RUNNING:
-            first = s[S.NCTRL] == 0.0
-            vcx, vcy, vcz, ix, iy, iz = _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,
-                                                  xt, yt, zt, vtx, vty, vtz, dt)
-            phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth,
-                                                                   first, dt)
-            tx, ty, tz, rate_limited, dphi_d, dth_d, dpsi_d = _attitude_loop(
-                p, s, om, (qw, qx, qy, qz), (phi, theta, psi), (sphi, cphi, sth, cth), (wp, wq, wr), phi_d, theta_d,
-                psi_d, first, dt)
-            # Eq. 40's integral, advanced after u_p was formed, with the anti-windup rule
-            s[S.INTX], s[S.INTY], s[S.INTZ] = ctl.integrate_s(
-                s[S.INTX], s[S.INTY], s[S.INTZ], vcx - vx, vcy - vy, vcz - vz, dt,
-                (tilted or rate_limited) and p[P.AW] == 1.0)
+            first = s[S.NCTRL] == 0.0 or switched  # no feed-forward across a jump of the command
+            phase = s[S.PHASE]
+            if land and phase == PHASE.touchdown:  # rotors to idle: no thrust, no torque requested
+                phi_d = theta_d = psi_d = thrust = tx = ty = tz = 0.0
+                dphi_d = dth_d = dpsi_d = 0.0
+            else:
+                if land and phase != PHASE.approach:  # match and descend: the touchdown law
+                    vcx, vcy, vcz = tvx, tvy, tvz
+                    if p[P.LIMITS] == LIMITS.command:
+                        vcx, vcy, vcz = ctl.clip3_s(vcx, vcy, vcz, p[P.VLIM])
+                else:
+                    grz = rz + p[P.TDHA] if land else rz  # a touchdown's approach aims above the deck
+                    gmiss = math.sqrt(rx * rx + ry * ry + grz * grz) if land else miss
+                    vcx, vcy, vcz, ix, iy, iz = _guidance(p, s, t, rx, ry, grz, gmiss, vx, vy, vz, speed, phi, theta,
+                                                          psi, xt, yt, zt, vtx, vty, vtz, dt)
+                phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi,
+                                                                       cth, first, dt)
+                tx, ty, tz, rate_limited, dphi_d, dth_d, dpsi_d = _attitude_loop(
+                    p, s, om, (qw, qx, qy, qz), (phi, theta, psi), (sphi, cphi, sth, cth), (wp, wq, wr), phi_d,
+                    theta_d, psi_d, first, dt)
+                # Eq. 40's integral, advanced after u_p was formed, with the anti-windup rule
+                s[S.INTX], s[S.INTY], s[S.INTZ] = ctl.integrate_s(
+                    s[S.INTX], s[S.INTY], s[S.INTZ], vcx - vx, vcy - vy, vcz - vz, dt,
+                    (tilted or rate_limited) and p[P.AW] == 1.0)
             _allocate(P_, i, s, om, thrust, tx, ty, tz, ctrl, qvel, I_, wr, dt)
             wind_w = _wind(p, s, k, z, vx, vy, vz, dt)
             _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, wind_w, mocap_pos, mocap_quat, xfrc, I_)
+            if land:
+                x1, y1, z1, _v1, _v2, _v3, yaw1 = _platform(p, k + 1, t + dt, ptab, i)
+                touchdown.drive_deck_s(i, qpos, qvel, I_[I.QPDK], I_[I.QVDK], xt, yt, zt, yawt, x1, y1, z1, yaw1,
+                                       dt)
             s[S.VCPX], s[S.VCPY], s[S.VCPZ] = vcx, vcy, vcz
             s[S.APHI], s[S.ATH], s[S.APSI] = phi_d, theta_d, psi_d
             s[S.DPHI], s[S.DTH], s[S.DPSI] = dphi_d, dth_d, dpsi_d
@@ -521,7 +554,7 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
                 wrench = (math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
             _log_row(logbuf[i, k], t, (x, y, z), (vx, vy, vz), (phi, theta, psi), (xt, yt, zt), om, (qw, qx, qy, qz),
                      (wp, wq, wr), (vtx, vty, vtz), yawt, (vcx, vcy, vcz), (ix, iy, iz), miss, qpos, i, I_,
-                     (s[S.WX], s[S.WY], s[S.WZ]), wrench)
+                     (s[S.WX], s[S.WY], s[S.WZ]), wrench, s[S.PHASE])
     return n_run
 
 

@@ -55,6 +55,8 @@ ACTUATORS = layout("Actuators", params.ACTUATOR_MODES)
 INVYAW = layout("InverseYaw", params.INVERSE_YAW)
 DIST = layout("Distribution", params.DISTRIBUTIONS)
 ALLOC = layout("Allocation", params.ALLOCATIONS)
+PHASE = layout("Phase", params.PHASES)  # the touchdown mode's phases (quadsim.touchdown)
+MODE = layout("Mode", params.MODES)
 PATH = layout("Path", params.PATHS)  # "table": a tabulated path (platform.table_csv, or a Python callable)
 
 # ---- P: one run's parameters ---------------------------------------------------------------------
@@ -78,6 +80,10 @@ P_NAMES = VEHICLE_NAMES + (
     "SEEDHI", "SEEDLO", "DISTON", "DIST", "FMAX", "QMAX", "HOLD",  # the disturbance: seed halves, law, amplitudes
     "ALLOC", "AUP", "ADN",  # allocation mode; motor lag factors exp(-dt / tau_up), exp(-dt / tau_down)
     "WON", "WMX", "WMY", "WMZ", "WSIGW", "WVMIN", "WHMIN",  # wind (quadsim.wind.pack)
+    "MODE",  # sim.mode (MODE)
+    "GEARA", "GEARH", "GEARR",  # landing gear: feet at body (+-a, +-a, -h), radius r (quadsim.touchdown)
+    "TDHA", "TDRM", "TDBRK", "TDKP", "TDVR", "TDVD", "TDVF", "TDFL", "TDAM", "TDAV", "TDAB",  # the touchdown law
+    "LVZ", "LVXY", "LOFF", "LTILT", "SETTLE", "TIP",  # the landing envelope (LTILT, TIP: cosines of the tilts)
     "PL",  # first entry of the platform vector (quadsim.scenario.PL, PL_SIZE entries)
 )
 P = layout("P", P_NAMES)
@@ -98,11 +104,15 @@ S_NAMES = (
     # metrics (quadsim.schema.METRICS)
     "TFINAL", "MISS", "MINMISS", "MAXSPEED", "MAXRATE", "OMIN", "OMAX", "ENERGY",
     "NSAT", "UNT", "UNX", "UNY", "UNZ",  # steps with a rotor saturated; largest unmet share of T, tau_x, y, z
+    # the touchdown mode (quadsim.touchdown): phase code, taken off (0/1), first contact's time and
+    # relative speeds, offset and tilt (deg), time on the deck since and the current time off it
+    "PHASE", "AIR", "TDT", "TDVZ", "TDVXY", "TDOFF", "TDTILT", "ONDECK", "OFFDECK",
 )
 S = layout("S", S_NAMES)
 
 # ---- I: model indices (shared by all runs of a batch) --------------------------------------------
-I_NAMES = ("QPOS", "QVEL", "QVR1", "QVR2", "QVR3", "QVR4", "QPR1", "QPR2", "QPR3", "QPR4", "MOCAP", "BODY")
+I_NAMES = ("QPOS", "QVEL", "QVR1", "QVR2", "QVR3", "QVR4", "QPR1", "QPR2", "QPR3", "QPR4", "MOCAP", "BODY",
+           "QPDK", "QVDK")  # the deck's joints (x, y, z, yaw) in the touchdown model; -1 without
 I = layout("I", I_NAMES)  # noqa: E741 - the kernels' name for the index vector
 
 # ---- LOG: one log row per control step = one row of the trajectory CSV ---------------------------
@@ -112,10 +122,12 @@ LOG_COLUMNS = (
     "vxT", "vyT", "vzT", "yawT", "vcx", "vcy", "vcz", "xI", "yI", "zI", "miss",
     "rot1", "rot2", "rot3", "rot4", "wind_x", "wind_y", "wind_z",
     "fx", "fy", "fz", "tx", "ty", "tz",  # the applied wrench of the period (xfrc_applied, world): disturbance + wind
+    "phase",  # the touchdown mode's phase code (PHASE; 0 = approach throughout an intercept)
 )
 LOG = layout("Log", LOG_COLUMNS)
 NCOL = len(LOG_COLUMNS)
 
 __all__ = ["ACTUATORS", "AERO", "ALLOC", "ATT", "DIST", "FF", "I", "INVYAW", "LAW", "LHG_SPEED", "LIMITS", "LOG",
-           "LOG_COLUMNS", "LOS", "NCOL", "NO_ROOT", "NV", "P", "PATH", "S", "SPEED", "STARTUP", "THRUST",
+           "LOG_COLUMNS", "LOS", "MODE", "NCOL", "NO_ROOT", "NV", "P", "PATH", "PHASE", "S", "SPEED", "STARTUP",
+           "THRUST",
            "VEHICLE_NAMES", "code", "layout"]

@@ -10,7 +10,7 @@ first line (what readers of the columns rely on); readers of the rows skip ``#``
 
     t, x, y, z, vx, vy, vz, phi, theta, psi, xT, yT, zT, omega1, omega2, omega3, omega4,
     qw, qx, qy, qz, p, q, r, vxT, vyT, vzT, yawT, vcx, vcy, vcz, xI, yI, zI, miss, rot1, rot2, rot3, rot4,
-    wind_x, wind_y, wind_z, fx, fy, fz, tx, ty, tz
+    wind_x, wind_y, wind_z, fx, fy, fz, tx, ty, tz, phase
 
 Units: s, m, m/s, rad, rad/s. (x, y, z) is point C, (xT, yT, zT) point T, all in the world frame;
 (p, q, r) are body rates; omega1..4 are signed rotor speeds (sign(Omega^2) sqrt|Omega^2|); (vcx, vcy,
@@ -18,7 +18,8 @@ vcz) the guidance command; (xI, yI, zI) LHG's predicted intercept point (NaN for
 the rotors' angles about their axes (for rendering); yawT the platform's heading; (wind_x, wind_y,
 wind_z) the wind at the vehicle (world, m/s); (fx, fy, fz, tx, ty, tz) the force (N) and torque (N m)
 applied to the vehicle over the period, world frame (xfrc_applied: the disturbance plus the wind's
-share of the drag; NaN on the last row, where no period follows).
+share of the drag; NaN on the last row, where no period follows); phase the touchdown mode's phase
+code (0 approach, 1 match, 2 descend, 3 touchdown; 0 throughout an intercept).
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ _COLUMNS: list[tuple[str, str, int | None]] = [
     *[(f"rot{j + 1}", "rotor_angle", j) for j in range(4)],
     *[(c, "wind", i) for i, c in enumerate(("wind_x", "wind_y", "wind_z"))],
     *[(c, "wrench", i) for i, c in enumerate(("fx", "fy", "fz", "tx", "ty", "tz"))],
+    ("phase", "phase", None),
 ]
 CSV_COLUMNS = [c for c, _, _ in _COLUMNS]
 # The kernel writes its log rows in quadsim.layout.LOG, whose names are these columns in this order.
@@ -86,8 +88,12 @@ class Trajectory:
     wind: np.ndarray | None = None  # (T, 3) m/s, world: the wind at the vehicle (zeros when not given)
     wrench: np.ndarray | None = None  # (T, 6) N, N m, world: the applied force and torque of the period
     # (xfrc_applied: the disturbance plus the wind's share of the drag; NaN at the last row, zeros when not given)
+    phase: np.ndarray | None = None  # (T,) the touchdown mode's phase code (quadsim.layout.PHASE: 0 approach,
+    # 1 match, 2 descend, 3 touchdown; zeros in an intercept and when not given)
 
     def __post_init__(self) -> None:
+        if self.phase is None:
+            object.__setattr__(self, "phase", np.zeros(self.t.shape[0]))
         if self.wind is None:
             object.__setattr__(self, "wind", np.zeros((self.t.shape[0], 3)))
         if self.wrench is None:
@@ -255,6 +261,7 @@ def load_csv(path: str | Path, with_config: bool = False) -> Trajectory | tuple[
         miss=col["miss"] if col["miss"] is not None else np.linalg.norm(pos - pos_T, axis=1),
         rotor_angle=get([f"rot{j}" for j in range(1, 5)], 0.0),
         wind=get(["wind_x", "wind_y", "wind_z"], 0.0), wrench=get(["fx", "fy", "fz", "tx", "ty", "tz"], 0.0),
+        phase=col["phase"] if col["phase"] is not None else np.zeros(n),
     )
     return (traj, read_csv_config(path)) if with_config else traj
 
@@ -273,5 +280,5 @@ def from_table(data: np.ndarray) -> Trajectory:
         omega_b=get(["p", "q", "r"]), vel_T=get(["vxT", "vyT", "vzT"]), yaw_T=col["yawT"],
         v_cmd=get(["vcx", "vcy", "vcz"]), intercept=get(["xI", "yI", "zI"]), miss=col["miss"],
         rotor_angle=get([f"rot{j}" for j in range(1, 5)]), wind=get(["wind_x", "wind_y", "wind_z"]),
-        wrench=get(["fx", "fy", "fz", "tx", "ty", "tz"]),
+        wrench=get(["fx", "fy", "fz", "tx", "ty", "tz"]), phase=col["phase"],
     )

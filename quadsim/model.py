@@ -17,6 +17,7 @@ import numpy as np
 
 from quadsim import params
 from quadsim.params import QuadParams, SimParams, hover_rotor_speed
+from quadsim.touchdown import DECK_MASS_KG, TouchdownParams
 
 ROTOR_POS_UNIT = ((-1.0, 0.0), (0.0, 1.0), (1.0, 0.0), (0.0, -1.0))  # rotor j position / L (body x, y)
 YAW_SIGN = (-1.0, 1.0, -1.0, 1.0)  # sign of d Omega_j^2 about body +z (Eq. 16)
@@ -51,9 +52,12 @@ class ModelIndex:
     qvel_rotor: tuple[int, int, int, int]
     actuator: tuple[int, int, int, int]
     key_hover: int
+    qpos_deck: int = -1  # the deck's joints (slide x, y, z, hinge z) in the touchdown model; -1 without
+    qvel_deck: int = -1
+    start_z: float = 0.0  # m, height of C at the start (touchdown: standing on its gear on the ground)
 
 
-def index_model(m: mujoco.MjModel) -> ModelIndex:
+def index_model(m: mujoco.MjModel, start_z: float = 0.0) -> ModelIndex:
     """Resolve the names of models/README.md; KeyError naming the one that is missing."""
 
     def nid(kind: mujoco.mjtObj, name: str) -> int:
@@ -67,6 +71,7 @@ def index_model(m: mujoco.MjModel) -> ModelIndex:
     jroot = nid(mujoco.mjtObj.mjOBJ_JOINT, "root")
     jr = [nid(mujoco.mjtObj.mjOBJ_JOINT, f"rotor{j}") for j in range(1, 5)]
     act = tuple(nid(mujoco.mjtObj.mjOBJ_ACTUATOR, f"rotor{j}") for j in range(1, 5))
+    jd = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "deck_x")
     return ModelIndex(
         body_quad=bq,
         body_platform=bp,
@@ -77,6 +82,9 @@ def index_model(m: mujoco.MjModel) -> ModelIndex:
         qvel_rotor=tuple(int(m.jnt_dofadr[j]) for j in jr),
         actuator=act,
         key_hover=nid(mujoco.mjtObj.mjOBJ_KEY, "hover"),
+        qpos_deck=int(m.jnt_qposadr[jd]) if jd >= 0 else -1,
+        qvel_deck=int(m.jnt_dofadr[jd]) if jd >= 0 else -1,
+        start_z=float(start_z),
     )
 
 
@@ -131,12 +139,59 @@ def _spec(p: QuadParams, sp: SimParams) -> mujoco.MjSpec:
     return spec
 
 
-def build_model(p: QuadParams | None = None, sp: SimParams | None = None) -> tuple[mujoco.MjModel, ModelIndex]:
+COLLIDE = 2  # the contact bit of the touchdown model: the vehicle's gear, hub and arms collide with the
+# deck, the chassis, the cab and the ground (contype COLLIDE, conaffinity 0 / contype 0, conaffinity COLLIDE)
+TRUCK_GEOMS = ("deck", "pad", "chassis", "cab")  # the platform's geoms, carried by the deck body
+
+
+def _touchdown_spec(spec: mujoco.MjSpec, p: QuadParams, td: TouchdownParams) -> None:
+    """The touchdown model: contacts on, the truck's geoms on a body ``deck`` driven through four joints
+    (the mocap body ``platform`` stays, as point T's marker), landing gear on the vehicle."""
+    spec.option.disableflags = int(spec.option.disableflags) & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    deck = spec.worldbody.add_body(name="deck", pos=[0.0, 0.0, 0.0], gravcomp=1.0)
+    deck.mass = DECK_MASS_KG
+    deck.inertia = [DECK_MASS_KG] * 3
+    deck.explicitinertial = True
+    for name, kind, axis in (("deck_x", mujoco.mjtJoint.mjJNT_SLIDE, [1, 0, 0]),
+                             ("deck_y", mujoco.mjtJoint.mjJNT_SLIDE, [0, 1, 0]),
+                             ("deck_z", mujoco.mjtJoint.mjJNT_SLIDE, [0, 0, 1]),
+                             ("deck_yaw", mujoco.mjtJoint.mjJNT_HINGE, [0, 0, 1])):
+        deck.add_joint(name=name, type=kind, axis=axis, damping=0.0, armature=0.0)
+    for name in TRUCK_GEOMS:
+        g = spec.geom(name)
+        kw = {"type": g.type, "size": list(g.size), "pos": list(g.pos), "quat": list(g.quat), "material": g.material,
+              "group": g.group}
+        spec.delete(g)
+        solid = name != "pad"
+        deck.add_geom(name=name, contype=0, conaffinity=COLLIDE if solid else 0,
+                      friction=[td.friction, 0.005, 0.0001], **kw)
+    spec.geom("floor").conaffinity = COLLIDE
+    hub = spec.body("quadrotor")
+    for name in ("hub", "arm_x", "arm_y"):
+        spec.geom(name).contype = COLLIDE
+    a, h, r = td.gear_half_m, td.gear_drop_m, td.gear_radius_m
+    for j, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+        foot = [sx * a, sy * a, -h]
+        hub.add_geom(name=f"leg{j + 1}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.006, 0, 0],
+                     fromto=[0.4 * sx * a, 0.4 * sy * a, 0.0, *foot], rgba=[0.2, 0.2, 0.2, 1], density=0.0,
+                     contype=0, conaffinity=0, group=2)
+        hub.add_geom(name=f"foot{j + 1}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], pos=foot,
+                     rgba=[0.9, 0.9, 0.9, 1], density=0.0, contype=COLLIDE, conaffinity=0, group=2,
+                     friction=[td.friction, 0.005, 0.0001])
+    key = spec.key("hover")
+    key.qpos = list(key.qpos) + [50.0, 50.0, 2.0, 0.0]
+    key.qvel = list(key.qvel) + [0.0] * 4
+
+
+def build_model(p: QuadParams | None = None, sp: SimParams | None = None,
+                td: TouchdownParams | None = None) -> tuple[mujoco.MjModel, ModelIndex]:
     """Compile ``models/scene.xml`` with the given parameters.
 
     Parameters
     ----------
     p, sp : the vehicle and the engine settings; ``None`` for the paper's (Table 1).
+    td : the landing gear and deck friction of ``sim.mode = "touchdown"`` (``None``: the defaults);
+        only read in that mode, whose model has contacts, the deck's joints and the gear.
 
     Returns
     -------
@@ -145,8 +200,14 @@ def build_model(p: QuadParams | None = None, sp: SimParams | None = None) -> tup
     """
     p = p or QuadParams()
     sp = sp or SimParams()
-    m = _spec(p, sp).compile()
-    idx = index_model(m)
+    spec = _spec(p, sp)
+    start_z = 0.0
+    if sp.mode == "touchdown":
+        td = td or TouchdownParams()
+        _touchdown_spec(spec, p, td)
+        start_z = td.foot_height_m
+    m = spec.compile()
+    idx = index_model(m, start_z)
     m.dof_damping[idx.qvel_root : idx.qvel_root + 3] = p.lin_damping
     m.dof_damping[idx.qvel_root + 3 : idx.qvel_root + 6] = p.rot_damping
     return m, idx

@@ -212,12 +212,15 @@ class SimParams:
     divergence_m: float = 1e4  # m, |position| beyond which the run is declared diverged (ours)
     max_speed_mps: float = 100.0  # m/s, a speed beyond which the run is declared diverged (ours)
     crash_z_m: float = -0.5  # m, C below this height has gone through the ground (the floor is z = 0): crashed
+    mode: str = "intercept"  # intercept: the paper's engagement, ends at capture | touchdown: land on the deck
+    # with MuJoCo contact (quadsim.touchdown; engine backend only)
 
     def __post_init__(self) -> None:
         _positive("sim", dt_s=self.dt_s, control_dt_s=self.control_dt_s, t_max_s=self.t_max_s,
                   capture_m=self.capture_m, divergence_m=self.divergence_m, max_speed_mps=self.max_speed_mps)
         _finite("sim", crash_z_m=self.crash_z_m)
         _choice("sim", "integrator", self.integrator, INTEGRATORS)
+        _choice("sim", "mode", self.mode, MODES)
         if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and 0 <= self.seed <= SEED_MAX):
             raise ValueError(f"sim.seed = {self.seed!r}: must be an integer from 0 to 2^63 - 1 = {SEED_MAX}")
         n_substeps(self)
@@ -269,6 +272,8 @@ ALLOCATIONS = ("clip", "priority")
 DISTRIBUTIONS = ("uniform", "normal", "bang")
 STARTUPS = ("velocity_ramp", "none")
 LHG_SPEEDS = ("current", "design")
+MODES = ("intercept", "touchdown")  # sim.mode (quadsim.touchdown)
+PHASES = ("approach", "match", "descend", "touchdown")  # the touchdown mode's phases, the log's phase codes
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

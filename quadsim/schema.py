@@ -36,6 +36,12 @@ class Status(IntEnum):
     DIVERGED = 3  # non-finite state, |C| beyond sim.divergence_m, a speed beyond sim.max_speed_mps, or a
     # MuJoCo warning
     CRASHED = 4  # C went through the ground: below sim.crash_z_m
+    # the touchdown mode (sim.mode = "touchdown", quadsim.touchdown)
+    LANDED = 5  # first contact on the deck within the landing envelope, still on it touchdown.settle_s later
+    BOUNCED = 6  # left the deck after the first contact
+    TIPPED = 7  # tilted beyond touchdown.tip_deg after the first contact
+    MISSED_DECK = 8  # the first contact after take-off was with the ground, the chassis or the cab
+    OUTSIDE_ENVELOPE = 9  # stayed on the deck, but the first contact was outside the landing envelope
     ERROR = 99  # the run could not be set up or MuJoCo failed it (the record's ``error`` says why)
 
     @property
@@ -53,8 +59,9 @@ class Status(IntEnum):
 # The codes as a namedtuple constant, for compiled code (numba folds a global tuple; it cannot compare
 # a float with an IntEnum member).
 ST = namedtuple("St", [s.name for s in Status])(*[int(s) for s in Status])
-RESULT_STATUSES = tuple(s.label for s in (Status.CAPTURED, Status.TIMEOUT, Status.DIVERGED, Status.CRASHED,
-                                          Status.ERROR))
+RESULT_STATUSES = tuple(s.label for s in Status if s not in (Status.IDLE, Status.RUNNING))
+TOUCHDOWN_STATUSES = tuple(s.label for s in (Status.LANDED, Status.BOUNCED, Status.TIPPED, Status.MISSED_DECK,
+                                             Status.OUTSIDE_ENVELOPE))
 
 
 class Metric(NamedTuple):
@@ -83,6 +90,13 @@ METRICS: tuple[Metric, ...] = (
     Metric("unmet_roll_max", "", float, "UNX", "largest unmet share of the roll torque request"),
     Metric("unmet_pitch_max", "", float, "UNY", "largest unmet share of the pitch torque request"),
     Metric("unmet_yaw_max", "", float, "UNZ", "largest unmet share of the yaw torque request"),
+    # the touchdown mode (quadsim.touchdown); None in an intercept and before a first contact
+    Metric("t_touchdown_s", "s", float, "TDT", "time of the first contact after take-off (deck or not)"),
+    Metric("touchdown_vz_rel_mps", "m/s", float, "TDVZ", "descent speed relative to the deck at first contact"),
+    Metric("touchdown_vxy_rel_mps", "m/s", float, "TDVXY", "horizontal speed relative to the deck at first contact"),
+    Metric("touchdown_offset_m", "m", float, "TDOFF", "C's horizontal distance from the deck centre at first contact"),
+    Metric("touchdown_tilt_deg", "deg", float, "TDTILT", "tilt of the body z axis from the vertical at first contact"),
+    Metric("on_deck_s", "s", float, "ONDECK", "time on the deck after the first contact (a foot on it)"),
     Metric("wall_s", "s", float, None, "wall time of the run"),
 )
 METRIC_NAMES = tuple(m.name for m in METRICS)
@@ -122,4 +136,4 @@ def error_record(message: str, wall_s: float = 0.0) -> dict[str, Any]:
 
 
 __all__ = ["EXPORT_METRICS", "HEADLINE", "INT_METRICS", "METRICS", "METRIC_NAMES", "Metric", "RECORD_KEYS",
-           "RESULT_STATUSES", "ST", "Status", "error_record", "record_from_state"]
+           "RESULT_STATUSES", "ST", "TOUCHDOWN_STATUSES", "Status", "error_record", "record_from_state"]

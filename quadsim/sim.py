@@ -67,7 +67,7 @@ def run(cfg: Config, log: bool = True,
     """
     check_run_bounds(cfg, logging=log)
     t0 = time.perf_counter()
-    m, idx = engine.model_for(cfg.quad, cfg.sim)
+    m, idx = engine.model_of(cfg)
     backend = engine.SingleEngine(m, idx, cfg.sim.n_substeps)
     P = kernel.pack(cfg)[None]
     kmax = kernel.log_rows_needed(cfg)

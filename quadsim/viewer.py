@@ -162,7 +162,7 @@ def view(cfg: Config, speed: float = 1.0, paused: bool = False, max_wall_s: floa
     from quadsim import engine, kernel, loop, render, schema
     from quadsim.layout import S
 
-    m, idx = engine.model_for(cfg.quad, cfg.sim)
+    m, idx = engine.model_of(cfg)
     backend = engine.SingleEngine(m, idx, cfg.sim.n_substeps)
     runs = loop.Runs(P=kernel.pack(cfg)[None], S=kernel.initial_state(1))
     dt = cfg.sim.control_dt_s

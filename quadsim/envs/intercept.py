@@ -138,7 +138,7 @@ class _Runs:
     def __init__(self, cfg: Config, n: int, batch: bool, decision_dt_s: float, speed_bound_mps: float,
                  rate_bound_radps: float, nthread: int = 0) -> None:
         self.cfg, self.n = cfg, int(n)
-        m, idx = engine.model_for(cfg.quad, cfg.sim)
+        m, idx = engine.model_of(cfg)
         nsub = cfg.sim.n_substeps
         self.backend = engine.BatchEngine(m, idx, n, nsub, nthread) if batch else engine.SingleEngine(m, idx, nsub)
         self.repeat = _periods(decision_dt_s, cfg.sim.control_dt_s)
