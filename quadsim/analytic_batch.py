@@ -75,6 +75,7 @@ def model_indices() -> np.ndarray:
     a[IX.QPR1 : IX.QPR1 + 4] = (7, 8, 9, 10)
     a[IX.MOCAP] = 0
     a[IX.BODY] = BODY
+    a[IX.QPDK] = a[IX.QVDK] = -1  # no deck joints: the analytic backend has no contact (no touchdown mode)
     return a
 
 

@@ -99,7 +99,7 @@ def pack(cfg: Config) -> np.ndarray:
         "ADN": motor.decay_s(sp.control_dt_s, q.motor_tau_down_s),
         **dict(zip(("WON", "WMX", "WMY", "WMZ", "WSIGW", "WVMIN", "WHMIN"), wind.pack(cfg.wind), strict=True)),
         "LHGSPD": code(LHG_SPEED, gd.lhg_speed, "guidance.lhg_speed"),
-        **touchdown.pack_values(cfg.touchdown, sp.mode),
+        **touchdown.pack_values(cfg.touchdown, sp.mode, c.zeta_p),
     }
     p = np.zeros(NP)
     p[:NV] = plant.vehicle_row(q)
@@ -236,8 +236,8 @@ def _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,  # 
 
 
 @njit(cache=True, inline="always")
-def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt):  # noqa: ANN001
-    """Eqs. 39-42 and 17-22: (phi_d, theta_d, psi_d, thrust N, tilt limit acted)."""
+def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt, kpp, kpi):  # noqa: ANN001
+    """Eqs. 39-42 and 17-22 with the PI gains kpp, kpi: (phi_d, theta_d, psi_d, thrust N, tilt limit acted)."""
     ffx = ffy = ffz = 0.0
     if p[P.FF] != FF.none and not first:
         ffx = (vcx - s[S.VCPX]) / dt
@@ -245,7 +245,7 @@ def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt): 
         ffz = (vcz - s[S.VCPZ]) / dt
     m = p[P.M]
     upx, upy, upz = ctl.velocity_pi_s(vx, vy, vz, vcx, vcy, vcz, s[S.INTX], s[S.INTY], s[S.INTZ], ffx, ffy, ffz,
-                                      p[P.KPP], p[P.KPI], p[P.KX] / m, p[P.KY] / m, p[P.KZ] / m, p[P.G] * p[P.GFF])
+                                      kpp, kpi, p[P.KX] / m, p[P.KY] / m, p[P.KZ] / m, p[P.G] * p[P.GFF])
     psi_inv = psi if p[P.INVYAW] == INVYAW.actual else 0.0  # the yaw of Eqs. 20-21's inversion; psi_d = 0
     phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, psi_inv, 10.0)
     phi_d, theta_d, saturated = ctl.tilt_limit_s(phi_d, theta_d, p[P.TILT])
@@ -483,11 +483,12 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
         land = p[P.MODE] == MODE.touchdown
         switched = False
         tvx = tvy = tvz = math.nan
+        tcap = math.inf
         if land and status == ST.RUNNING:
             if I_[I.QPDK] < 0:  # a touchdown row on a model without the deck's joints
                 status = ST.ERROR
             else:
-                status, _ph, switched, tvx, tvy, tvz = touchdown.phase_step_s(
+                status, _ph, switched, tvx, tvy, tvz, tcap = touchdown.phase_step_s(
                     p, s, t, x, y, z, vx, vy, vz, qw, qx, qy, qz, xt, yt, zt, vtx, vty, vtz, yawt, dt)
         sphi, cphi, sth, cth = frames.euler321_sc_s(qw, qx, qy, qz)
         # the Euler angles themselves only where a stage or the log reads them (three transcendental calls)
@@ -516,8 +517,13 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
                     gmiss = math.sqrt(rx * rx + ry * ry + grz * grz) if land else miss
                     vcx, vcy, vcz, ix, iy, iz = _guidance(p, s, t, rx, ry, grz, gmiss, vx, vy, vz, speed, phi, theta,
                                                           psi, xt, yt, zt, vtx, vty, vtz, dt)
-                phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi,
-                                                                       cth, first, dt)
+                near = land and phase != PHASE.approach  # match and descend: the touchdown's own PI gains
+                phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(
+                    p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt, p[P.TDKPP] if near else p[P.KPP],
+                    p[P.TDKPI] if near else p[P.KPI])
+                if tcap < math.inf:  # a touchdown's flare: level off
+                    phi_d, theta_d, capped = touchdown.cap_tilt_s(phi_d, theta_d, tcap)
+                    tilted = tilted or capped
                 tx, ty, tz, rate_limited, dphi_d, dth_d, dpsi_d = _attitude_loop(
                     p, s, om, (qw, qx, qy, qz), (phi, theta, psi), (sphi, cphi, sth, cth), (wp, wq, wr), phi_d,
                     theta_d, psi_d, first, dt)

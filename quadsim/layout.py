@@ -84,6 +84,9 @@ P_NAMES = VEHICLE_NAMES + (
     "GEARA", "GEARH", "GEARR",  # landing gear: feet at body (+-a, +-a, -h), radius r (quadsim.touchdown)
     "TDHA", "TDRM", "TDBRK", "TDKP", "TDVR", "TDVD", "TDVF", "TDFL", "TDAM", "TDAV", "TDAB",  # the touchdown law
     "LVZ", "LVXY", "LOFF", "LTILT", "SETTLE", "TIP",  # the landing envelope (LTILT, TIP: cosines of the tilts)
+    "TDTG", "TDWAIT",  # the descent's tilt gate (a cosine) and how long it may hold the descent, s
+    "TDKPP", "TDKPI",  # the velocity loop's PI gains in the match and descend phases
+    "TDLVL", "TDCAP",  # the flare: below this gear height (m) the commanded tilt is capped (rad)
     "PL",  # first entry of the platform vector (quadsim.scenario.PL, PL_SIZE entries)
 )
 P = layout("P", P_NAMES)
@@ -107,6 +110,7 @@ S_NAMES = (
     # the touchdown mode (quadsim.touchdown): phase code, taken off (0/1), first contact's time and
     # relative speeds, offset and tilt (deg), time on the deck since and the current time off it
     "PHASE", "AIR", "TDT", "TDVZ", "TDVXY", "TDOFF", "TDTILT", "ONDECK", "OFFDECK",
+    "TWAIT",  # s, time in the match phase (the tilt gate opens after touchdown.wait_s)
 )
 S = layout("S", S_NAMES)
 

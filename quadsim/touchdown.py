@@ -76,17 +76,25 @@ class TouchdownParams:
     gear_drop_m: float = 0.15  # m, the feet's centres below C
     gear_radius_m: float = 0.02  # m, radius of each foot's sphere
     friction: float = 1.0  # sliding friction coefficient between the feet and the deck
-    approach_height_m: float = 1.0  # m, the approach aims this far above the deck's centre
+    approach_height_m: float = 0.8  # m, the approach aims this far above the deck's centre
     match_radius_m: float = 2.0  # m, the match phase begins at this horizontal distance (plus braking)
     brake_mps2: float = 2.5  # m/s^2, deceleration of the match phase's relative-speed profile
     kp_pos: float = 1.2  # 1/s, position gain of the match and descend phases
     rel_speed_max_mps: float = 8.0  # m/s, largest relative speed the match phase commands
-    descent_mps: float = 0.6  # m/s, descent speed relative to the deck
-    final_mps: float = 0.3  # m/s, descent speed over the deck at contact
-    flare_height_m: float = 0.6  # m, height of the gear above the deck where the descent slows
-    align_m: float = 0.08  # m, horizontal distance to the deck's centre that allows the descent
+    descent_mps: float = 0.8  # m/s, descent speed relative to the deck
+    final_mps: float = 0.2  # m/s, descent speed over the deck at contact
+    flare_height_m: float = 0.5  # m, height of the gear above the deck where the descent slows
+    align_m: float = 0.12  # m, horizontal distance to the deck's centre that allows the descent
     align_mps: float = 0.15  # m/s, horizontal relative speed that allows the descent
-    abort_m: float = 0.25  # m, horizontal distance that stops the descent (back to match)
+    omega_p: float = 2.5  # rad/s, the velocity loop's bandwidth in the match and descend phases (PI gains
+    # of Eqs. 43-44 with control.zeta_p)
+    descent_tilt_deg: float = 24.0  # deg, the descent begins only below this tilt and stops above it: it
+    # waits for a straight, or for a gust to pass
+    tilt_margin_deg: float = 1.5  # deg, the flare holds the commanded tilt within land_tilt_deg less this
+    level_height_m: float = 0.06  # m, below this height of the gear over the deck the commanded tilt is held
+    # within land_tilt_deg less tilt_margin_deg (the flare: level off before touchdown)
+    wait_s: float = 10.0  # s, after this long in the match phase the descent begins whatever the tilt
+    abort_m: float = 0.3  # m, horizontal distance that stops the descent (back to match)
     land_vz_mps: float = 0.5  # m/s, landed: vertical relative speed at first contact below this
     land_vxy_mps: float = 0.3  # m/s, landed: horizontal relative speed at first contact below this
     land_offset_m: float = 0.2  # m, landed: C's horizontal offset from the deck's centre below this
@@ -96,13 +104,16 @@ class TouchdownParams:
 
     def __post_init__(self) -> None:
         for name in ("gear_half_m", "gear_drop_m", "gear_radius_m", "friction", "approach_height_m",
-                     "match_radius_m", "brake_mps2", "kp_pos", "rel_speed_max_mps", "descent_mps", "final_mps",
-                     "flare_height_m", "align_m", "align_mps", "abort_m", "land_vz_mps", "land_vxy_mps",
-                     "land_offset_m", "settle_s"):
+                     "match_radius_m", "brake_mps2", "kp_pos", "omega_p", "rel_speed_max_mps", "descent_mps",
+                     "final_mps", "flare_height_m", "level_height_m", "align_m", "align_mps", "wait_s", "abort_m",
+                     "land_vz_mps", "land_vxy_mps", "land_offset_m", "settle_s"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
                 raise ValueError(f"touchdown.{name} = {v!r}: must be a finite number > 0")
-        for name in ("land_tilt_deg", "tip_deg"):
+        if not (isinstance(self.tilt_margin_deg, int | float) and 0 <= self.tilt_margin_deg < self.land_tilt_deg):
+            raise ValueError(f"touchdown.tilt_margin_deg = {self.tilt_margin_deg!r}: must be in [0, "
+                             f"touchdown.land_tilt_deg = {self.land_tilt_deg!r})")
+        for name in ("land_tilt_deg", "tip_deg", "descent_tilt_deg"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and not isinstance(v, bool) and 0 < v < 90):
                 raise ValueError(f"touchdown.{name} = {v!r}: must be in (0, 90)")
@@ -122,16 +133,18 @@ class TouchdownParams:
         return self.gear_drop_m + self.gear_radius_m
 
 
-def pack_values(td: TouchdownParams, mode: str) -> dict[str, float]:
+def pack_values(td: TouchdownParams, mode: str, zeta_p: float) -> dict[str, float]:
     """The kernel's P entries of the touchdown mode (quadsim.kernel.pack)."""
     return {
+        "TDKPP": 2.0 * zeta_p * td.omega_p, "TDKPI": td.omega_p * td.omega_p,
         "MODE": float(MODES.index(mode)), "GEARA": td.gear_half_m, "GEARH": td.gear_drop_m,
         "GEARR": td.gear_radius_m, "TDHA": td.approach_height_m, "TDRM": td.match_radius_m,
         "TDBRK": td.brake_mps2, "TDKP": td.kp_pos, "TDVR": td.rel_speed_max_mps, "TDVD": td.descent_mps,
         "TDVF": td.final_mps, "TDFL": td.flare_height_m, "TDAM": td.align_m, "TDAV": td.align_mps,
         "TDAB": td.abort_m, "LVZ": td.land_vz_mps, "LVXY": td.land_vxy_mps, "LOFF": td.land_offset_m,
         "LTILT": math.cos(math.radians(td.land_tilt_deg)), "SETTLE": td.settle_s,
-        "TIP": math.cos(math.radians(td.tip_deg)),
+        "TIP": math.cos(math.radians(td.tip_deg)), "TDTG": math.cos(math.radians(td.descent_tilt_deg)),
+        "TDWAIT": td.wait_s, "TDLVL": td.level_height_m, "TDCAP": math.radians(td.land_tilt_deg - td.tilt_margin_deg),
     }
 
 
@@ -203,10 +216,10 @@ def track_command_s(p, x, y, vtx, vty, xt, yt):  # noqa: ANN001, ANN201
 def phase_step_s(p, s, t, x, y, z, vx, vy, vz, qw, qx, qy, qz, xt, yt, zt, vtx, vty, vtz, yawt, dt):  # noqa: ANN001, ANN201
     """The touchdown mode's decision at t: advances s[S.PHASE] and the touchdown metrics.
 
-    Returns (status, phase, switched, vcx, vcy, vcz): the run's status after this decision (RUNNING or an
-    outcome), the phase, whether it changed at this decision, and the velocity command of the match and
-    descend phases (NaN in approach, where the guidance law commands, and in touchdown, where the rotors
-    idle).
+    Returns (status, phase, switched, vcx, vcy, vcz, tilt_cap): the run's status after this decision
+    (RUNNING or an outcome), the phase, whether it changed at this decision, the velocity command of the
+    match and descend phases (NaN in approach, where the guidance law commands, and in touchdown, where
+    the rotors idle), and the cap on the commanded tilt (rad; inf but in the flare).
     """
     phase = s[S.PHASE]
     deck, n_on, other, low_deck, low_ground = gear_contacts_s(p, x, y, z, qw, qx, qy, qz, xt, yt, zt, yawt)
@@ -226,36 +239,41 @@ def phase_step_s(p, s, t, x, y, z, vx, vy, vz, qw, qx, qy, qz, xt, yt, zt, vtx, 
             s[S.TDTILT] = math.degrees(math.acos(_clip(cos_tilt, -1.0, 1.0)))
             s[S.PHASE] = PHASE.touchdown
             s[S.ONDECK] = 0.0
-            return ST.RUNNING, PHASE.touchdown, True, nan, nan, nan
+            return ST.RUNNING, PHASE.touchdown, True, nan, nan, nan, math.inf
         if other and s[S.AIR] == 1.0:  # first contact off the deck
             s[S.TDT] = t
             s[S.TDVZ] = -vz
             s[S.TDVXY] = math.sqrt(vx * vx + vy * vy)
             s[S.TDOFF] = d
             s[S.TDTILT] = math.degrees(math.acos(_clip(cos_tilt, -1.0, 1.0)))
-            return ST.MISSED_DECK, phase, False, nan, nan, nan
+            return ST.MISSED_DECK, phase, False, nan, nan, nan, math.inf
         new = phase
         if phase == PHASE.approach:
-            rel_close = (rvx * ex + rvy * ey) / d if d > 0.0 else 0.0
-            v_close = max(-rel_close, 0.0)  # closing: the relative velocity points at the deck
+            rel_close = -(rvx * ex + rvy * ey) / d if d > 0.0 else 0.0  # the rate of change of d
+            v_close = max(-rel_close, 0.0)  # closing: the relative velocity C - T points along T - C
             if d < p[P.TDRM] + v_close * v_close / (2.0 * p[P.TDBRK]):
                 new = PHASE.match
         elif phase == PHASE.match:
             z_aim = zt + p[P.TDHA]
-            if d < p[P.TDAM] and math.sqrt(rvx * rvx + rvy * rvy) < p[P.TDAV] and abs(z - z_aim) < 0.3:
+            s[S.TWAIT] += dt
+            if d < p[P.TDAM] and math.sqrt(rvx * rvx + rvy * rvy) < p[P.TDAV] and abs(z - z_aim) < 0.3 and (
+                    cos_tilt > p[P.TDTG] or s[S.TWAIT] >= p[P.TDWAIT]):
                 new = PHASE.descend
-        elif d > p[P.TDAB]:
+        elif d > p[P.TDAB] or (cos_tilt < p[P.TDTG] and s[S.TWAIT] < p[P.TDWAIT]):
             new = PHASE.match
         s[S.PHASE] = new
         if new == PHASE.approach:
-            return ST.RUNNING, new, False, nan, nan, nan
+            return ST.RUNNING, new, False, nan, nan, nan, math.inf
         vcx, vcy = track_command_s(p, x, y, vtx, vty, xt, yt)
+        cap = math.inf
         if new == PHASE.match:
             vcz = vtz + _clip(p[P.TDKP] * (zt + p[P.TDHA] - z), -2.0, 2.0)
         else:
             frac = min(1.0, max(low_deck, 0.0) / p[P.TDFL])
             vcz = vtz - (p[P.TDVF] + (p[P.TDVD] - p[P.TDVF]) * frac)
-        return ST.RUNNING, new, new != phase, vcx, vcy, vcz
+            if low_deck < p[P.TDLVL]:
+                cap = p[P.TDCAP]
+        return ST.RUNNING, new, new != phase, vcx, vcy, vcz, cap
     # touchdown: judge the landing
     if n_on > 0:
         s[S.ONDECK] += dt
@@ -263,16 +281,27 @@ def phase_step_s(p, s, t, x, y, z, vx, vy, vz, qw, qx, qy, qz, xt, yt, zt, vtx, 
     else:
         s[S.OFFDECK] += dt
     if cos_tilt < p[P.TIP]:
-        return ST.TIPPED, phase, False, nan, nan, nan
+        return ST.TIPPED, phase, False, nan, nan, nan, math.inf
     if low_deck > LIFT_M or s[S.OFFDECK] >= LEFT_S - 1e-9:
-        return ST.BOUNCED, phase, False, nan, nan, nan
+        return ST.BOUNCED, phase, False, nan, nan, nan, math.inf
     if t >= s[S.TDT] + p[P.SETTLE] - 1e-9 * dt:
         if n_on == 0:
-            return ST.BOUNCED, phase, False, nan, nan, nan
+            return ST.BOUNCED, phase, False, nan, nan, nan, math.inf
         ok = (s[S.TDVZ] < p[P.LVZ] and s[S.TDVXY] < p[P.LVXY] and s[S.TDOFF] < p[P.LOFF]
               and math.cos(math.radians(s[S.TDTILT])) > p[P.LTILT])
-        return (ST.LANDED if ok else ST.OUTSIDE_ENVELOPE), phase, False, nan, nan, nan
-    return ST.RUNNING, phase, False, nan, nan, nan
+        return (ST.LANDED if ok else ST.OUTSIDE_ENVELOPE), phase, False, nan, nan, nan, math.inf
+    return ST.RUNNING, phase, False, nan, nan, nan, math.inf
+
+
+@njit(cache=True, inline="always")
+def cap_tilt_s(phi_d, theta_d, cap):  # noqa: ANN001, ANN201
+    """(phi_d, theta_d) scaled so that the commanded tilt acos(cos phi_d cos theta_d) is within cap (rad),
+    and whether the cap acted."""
+    tl = math.acos(min(1.0, math.cos(phi_d) * math.cos(theta_d)))
+    if tl <= cap:
+        return phi_d, theta_d, False
+    f = cap / tl
+    return phi_d * f, theta_d * f, True
 
 
 @njit(cache=True, inline="always")
@@ -287,5 +316,5 @@ def drive_deck_s(i, qpos, qvel, qa, va, xt, yt, zt, yawt, x1, y1, z1, yaw1, dt):
     qvel[i, va + 3] = dyaw / dt
 
 
-__all__ = ["CAB_BOX", "CHASSIS_BOX", "DECK_BOX", "MODES", "TouchdownParams", "box_distance_s", "drive_deck_s",
-           "gear_contacts_s", "pack_values", "phase_step_s", "track_command_s"]
+__all__ = ["CAB_BOX", "CHASSIS_BOX", "DECK_BOX", "MODES", "TouchdownParams", "box_distance_s", "cap_tilt_s",
+           "drive_deck_s", "gear_contacts_s", "pack_values", "phase_step_s", "track_command_s"]
