@@ -33,7 +33,8 @@ composite-rigid-body solve vs these closed forms), which the closed loop amplifi
 ending is decided on a threshold (docs/sweeps.md measures it). MuJoCo's warnings (a NaN or |x| > 1e10 in qpos, qvel or
 qacc) are counted the same way and turn a timeout into ``diverged``, as on the engine.
 
-Only ``sim.integrator = "rk4"`` (the default) is modelled; a run with another integrator, or with an
+Only ``sim.integrator = "rk4"`` (the default) and ``sim.mode = "intercept"`` (no contact: a touchdown
+needs MuJoCo's) are modelled; a run with another integrator or mode, or with an
 inertia the MJCF could not represent (:func:`quadsim.model.hub_inertia`), is an error record, so the
 two backends accept the same configs.
 """
@@ -322,6 +323,8 @@ class AnalyticDriver(Driver):
 
         if cfg.sim.integrator != "rk4":
             raise ValueError(f"sim.integrator = {cfg.sim.integrator!r}: the analytic backend models rk4 only")
+        if cfg.sim.mode != "intercept":
+            raise ValueError(f"sim.mode = {cfg.sim.mode!r}: the analytic backend has no contact; use the engine")
         hub_inertia(cfg.quad)  # the engine's MJCF cannot represent this vehicle: the same error here
         super()._prepare(slot, cfg)
         self.phys.h[slot] = cfg.sim.dt_s

@@ -110,6 +110,7 @@ S_NAMES = (
     # the touchdown mode (quadsim.touchdown): phase code, taken off (0/1), first contact's time and
     # relative speeds, offset and tilt (deg), time on the deck since and the current time off it
     "PHASE", "AIR", "TDT", "TDVZ", "TDVXY", "TDOFF", "TDTILT", "ONDECK", "OFFDECK",
+    "NONDECK",  # decisions on the deck since the first contact
     "TWAIT",  # s, time in the match phase (the tilt gate opens after touchdown.wait_s)
 )
 S = layout("S", S_NAMES)

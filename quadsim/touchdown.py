@@ -276,7 +276,8 @@ def phase_step_s(p, s, t, x, y, z, vx, vy, vz, qw, qx, qy, qz, xt, yt, zt, vtx, 
         return ST.RUNNING, new, new != phase, vcx, vcy, vcz, cap
     # touchdown: judge the landing
     if n_on > 0:
-        s[S.ONDECK] += dt
+        s[S.NONDECK] += 1.0
+        s[S.ONDECK] = s[S.NONDECK] * dt
         s[S.OFFDECK] = 0.0
     else:
         s[S.OFFDECK] += dt

@@ -58,6 +58,14 @@ def _run(args: argparse.Namespace) -> int:
                                  ("max_rate_radps", "max rate", "rad/s"), ("energy_j", "rotor energy", "J")):
             v = m[key]
             lines.append(f"{label:14s} {'-' if v is None else f'{v:.4g}'} {unit}")
+        if cfg.sim.mode == "touchdown":
+            for key, label, unit in (("t_touchdown_s", "touchdown at", "s"),
+                                     ("touchdown_vz_rel_mps", "  descent", "m/s rel."),
+                                     ("touchdown_vxy_rel_mps", "  horizontal", "m/s rel."),
+                                     ("touchdown_offset_m", "  offset", "m"), ("touchdown_tilt_deg", "  tilt", "deg"),
+                                     ("on_deck_s", "on the deck", "s")):
+                v = m[key]
+                lines.append(f"{label:14s} {'-' if v is None else f'{v:.4g}'} {unit}")
         lines.append(f"sim steps      {m['sim_steps']} in {m['wall_s']:.3f} s wall")
         sys.stdout.write("\n".join(lines) + "\n")
     return 0

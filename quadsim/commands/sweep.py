@@ -75,6 +75,7 @@ def _sweep(args: argparse.Namespace) -> int:
                          f"{len(todo)} to run\n")
         return 0
     runs = sweep.expand(spec)
+    _refuse_touchdown(runs, args.backend)
     _warn_deterministic(runs)
     batch = args.batch or (16384 if args.backend == "analytic" else 1024)
     rep = sweep.run_sweep(runs, args.store, backend=args.backend, grid_keys=keys, workers=args.workers,
@@ -92,6 +93,17 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.plot:
         sweep_report.plot_summary(runs, args.store, keys, args.axis, args.plot)
     return 0
+
+
+def _refuse_touchdown(runs: list, backend: str) -> None:
+    """UserError (exit 2) for touchdown runs on the analytic backend, which has no contact."""
+    from quadsim.errors import UserError
+
+    if backend != "analytic":
+        return
+    for r in runs:
+        if r.flat.get("sim.mode") == "touchdown":
+            raise UserError('--backend analytic: sim.mode = "touchdown" needs MuJoCo contact; use --backend engine')
 
 
 def _warn_deterministic(runs: list) -> None:

@@ -114,5 +114,6 @@ def annotations_for(cfg: Any, traj: Trajectory, *, replay: bool, status: str = "
     law = law_label(cfg, traj, replay)
     ann = Annotations(law=law, platform_speed_kmh=None if replay else float(cfg.platform.speed_kmh),
                       status=status, capture_m=float(cfg.sim.capture_m), track=track,
-                      title=title if title is not None else f"quadsim  {law}  {camera} camera")
+                      title=title if title is not None else f"quadsim  {law}  {camera} camera",
+                      touchdown=cfg.sim.mode == "touchdown")
     return ann, note

@@ -116,6 +116,8 @@ def render_video(traj: Trajectory, out: str | Path, *, model: mujoco.MjModel | N
         m_per_px = 2.0 * math.tan(math.radians(r.fovy) / 2.0) / height  # per metre of distance
         final = (f"{(ann.status or ('captured' if captured else 'ended')).upper()}  "
                  f"{traj.t[-1]:.2f} s  miss {traj.miss[-1]:.3f} m")
+        if ann.touchdown:
+            final = f"{(ann.status or 'ended').upper().replace('_', ' ')}  {traj.t[-1]:.2f} s"
         from tqdm import tqdm
 
         show = sys.stderr.isatty() if progress is None else progress
@@ -178,7 +180,7 @@ def render_log(cfg: Any, out: str | Path, *, traj: Trajectory, status: str = "",
     """
     from quadsim.model import build_model
 
-    model, index = build_model(cfg.quad, cfg.sim)
+    model, index = build_model(cfg.quad, cfg.sim, cfg.touchdown)
     ann, note = annotations_for(cfg, traj, replay=replay, status=status, camera=camera, title=title)
     stats = render_video(traj, out, model=model, index=index, camera=camera, width=width, height=height,
                          fps=fps, speed=speed, hold_s=hold_s, msaa=msaa, annotations=ann, progress=progress)

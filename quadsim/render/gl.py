@@ -146,6 +146,7 @@ class Renderer:
         self._qr = int(index.qpos_root)
         self._rot = np.asarray(index.qpos_rotor, dtype=int)
         self._mocap = int(index.mocap_platform)
+        self._deck = int(index.qpos_deck)  # the touchdown model's deck joints (-1 without)
 
     def gl_renderer(self) -> str:
         """The OpenGL renderer's name, e.g. ``llvmpipe (LLVM 15.0.6, 256 bits)``; '' if unknown."""
@@ -166,6 +167,9 @@ class Renderer:
         d.qpos[self._rot] = rotor_angle
         d.mocap_pos[self._mocap] = pos_T
         d.mocap_quat[self._mocap] = (math.cos(0.5 * yaw_T), 0.0, 0.0, math.sin(0.5 * yaw_T))
+        if self._deck >= 0:  # the deck body carries the truck in the touchdown model
+            d.qpos[self._deck: self._deck + 3] = pos_T
+            d.qpos[self._deck + 3] = yaw_T
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_camlight(self.model, d)
 

@@ -224,6 +224,8 @@ class Annotations:
     capture_m: float = 0.1  # m, miss distance that counts as capture when status is unknown
     track: np.ndarray | None = None  # (K, 3) m, the platform's whole path (the road); None: its log
     title: str = ""  # bottom-right corner text
+    touchdown: bool = False  # a touchdown run: the HUD shows its phase, the height over the deck and the
+    # relative speed instead of the miss distance
 
 
 def towards(a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
@@ -240,4 +242,13 @@ def hud_text(states: FrameStates, k: int, ann: Annotations) -> tuple[str, str]:
               (f"{ann.platform_speed_kmh:g} km/h" if ann.platform_speed_kmh is not None else
                f"{np.linalg.norm(states.vel_T[k]) * 3.6:4.1f} km/h"),
               f"{states.miss[k]:7.2f} m"]
+    if ann.touchdown:
+        from quadsim.params import PHASES
+
+        ph = states.phase[k] if states.phase is not None else 0.0
+        name = PHASES[int(ph)] if np.isfinite(ph) and 0 <= int(ph) < len(PHASES) else "-"
+        rel = states.vel[k] - states.vel_T[k]
+        labels[4:] = ["phase", "over deck", "rel. speed"]
+        values[4:] = [name, f"{states.pos[k][2] - states.pos_T[k][2]:5.2f} m",
+                      f"{np.linalg.norm(rel[:2]):4.2f} / {rel[2]:+5.2f} m/s"]
     return "\n".join(labels), "\n".join(values)

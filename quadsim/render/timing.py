@@ -80,6 +80,7 @@ class FrameStates:
     vel_T: np.ndarray  # (F, 3) m/s
     miss: np.ndarray  # (F,) m
     intercept: np.ndarray  # (F, 3) m, the last logged row at or before t; NaN unless LHG
+    phase: np.ndarray | None = None  # (F,) the touchdown phase code of that row (quadsim.layout.PHASE)
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -124,4 +125,5 @@ def sample_states(traj: Trajectory, times: np.ndarray) -> FrameStates:
         t=times, row=i0, pos=lerp(traj.pos), quat=q, rotor_angle=np.asarray(traj.rotor_angle, float)[nearest],
         vel=lerp(traj.vel), pos_T=lerp(traj.pos_T), yaw_T=lerp(np.unwrap(np.asarray(traj.yaw_T, float))),
         vel_T=lerp(traj.vel_T), miss=lerp(traj.miss), intercept=np.asarray(traj.intercept, float)[i0],
+        phase=np.asarray(traj.phase, float)[i0],
     )
