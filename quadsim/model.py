@@ -142,6 +142,11 @@ def _spec(p: QuadParams, sp: SimParams) -> mujoco.MjSpec:
 COLLIDE = 2  # the contact bit of the touchdown model: the vehicle's gear, hub and arms collide with the
 # deck, the chassis, the cab and the ground (contype COLLIDE, conaffinity 0 / contype 0, conaffinity COLLIDE)
 TRUCK_GEOMS = ("deck", "pad", "chassis", "cab")  # the platform's geoms, carried by the deck body
+# Contact softness of every colliding geom: time constant 2 ms (twice the step, MuJoCo's stable
+# minimum), critically damped. MuJoCo's friction is a soft velocity constraint, so a steady tangential
+# force needs a steady slip of about a * timeconst: 2.5 m/s^2 slips 5 mm/s at 2 ms against 25 mm/s at
+# the default 20 ms (docs/touchdown.md measures it).
+CONTACT_SOLREF = (0.002, 1.0)
 
 
 def _touchdown_spec(spec: mujoco.MjSpec, p: QuadParams, td: TouchdownParams) -> None:
@@ -164,11 +169,13 @@ def _touchdown_spec(spec: mujoco.MjSpec, p: QuadParams, td: TouchdownParams) -> 
         spec.delete(g)
         solid = name != "pad"
         deck.add_geom(name=name, contype=0, conaffinity=COLLIDE if solid else 0,
-                      friction=[td.friction, 0.005, 0.0001], **kw)
+                      friction=[td.friction, 0.005, 0.0001], solref=list(CONTACT_SOLREF), **kw)
     spec.geom("floor").conaffinity = COLLIDE
+    spec.geom("floor").solref = list(CONTACT_SOLREF)
     hub = spec.body("quadrotor")
     for name in ("hub", "arm_x", "arm_y"):
         spec.geom(name).contype = COLLIDE
+        spec.geom(name).solref = list(CONTACT_SOLREF)
     a, h, r = td.gear_half_m, td.gear_drop_m, td.gear_radius_m
     for j, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
         foot = [sx * a, sy * a, -h]
@@ -177,7 +184,7 @@ def _touchdown_spec(spec: mujoco.MjSpec, p: QuadParams, td: TouchdownParams) -> 
                      contype=0, conaffinity=0, group=2)
         hub.add_geom(name=f"foot{j + 1}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], pos=foot,
                      rgba=[0.9, 0.9, 0.9, 1], density=0.0, contype=COLLIDE, conaffinity=0, group=2,
-                     friction=[td.friction, 0.005, 0.0001])
+                     friction=[td.friction, 0.005, 0.0001], solref=list(CONTACT_SOLREF))
     key = spec.key("hover")
     key.qpos = list(key.qpos) + [50.0, 50.0, 2.0, 0.0]
     key.qvel = list(key.qvel) + [0.0] * 4

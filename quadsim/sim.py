@@ -44,7 +44,8 @@ def metrics_from_state(s: np.ndarray, sim_steps: int, wall_s: float) -> dict[str
 
 
 def run(cfg: Config, log: bool = True,
-        platform_fn: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None) -> RunResult:
+        platform_fn: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
+        _start: Callable[[Any, loop.Runs], None] | None = None) -> RunResult:
     """Fly one engagement.
 
     Parameters
@@ -53,6 +54,8 @@ def run(cfg: Config, log: bool = True,
     log : keep the trajectory (one row per control step).
     platform_fn : optional user path ``f(t) -> (pos (T, 3), vel (T, 3))`` replacing ``platform.path``;
         it is tabulated at every control step before the run.
+    _start : internal: ``f(backend, runs)`` that changes the start state before the first decision
+        (:func:`ride`).
 
     Returns
     -------
@@ -78,6 +81,8 @@ def run(cfg: Config, log: bool = True,
         P[0, P_.PL + scenario.PL.PATH] = PATH.table
     runs = loop.Runs(P=P, S=kernel.initial_state(1), logbuf=np.full((1, kmax, NCOL), np.nan) if log else None,
                      ptab=ptab)
+    if _start is not None:
+        _start(backend, runs)
     loop.run_to_end(backend, runs)
     s = loop.finish(backend, runs, 0)
     metrics = metrics_from_state(s, loop.sim_steps(s, cfg.sim.n_substeps), time.perf_counter() - t0)
@@ -86,3 +91,42 @@ def run(cfg: Config, log: bool = True,
         n = int(s[S.NCTRL]) + 1
         traj = from_table(runs.logbuf[0, : min(n, kmax)])
     return RunResult(metrics["status"], metrics, traj)
+
+
+def ride(cfg: Config, offset_m: tuple[float, float] = (0.0, 0.0), log: bool = True,
+         platform_fn: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None) -> RunResult:
+    """The deck's grip test (``sim.mode = "touchdown"``): the vehicle placed level on its gear on the deck,
+    ``offset_m`` (x forward, y left, m) from its centre, at rest on it (moving with the deck's velocity),
+    rotors stopped and kept idle, for ``sim.t_max_s`` while the deck drives along its path.
+
+    The run is the touchdown mode's, started in its ``touchdown`` phase at t = 0 with the first-contact
+    metrics zero (so ``touchdown.settle_s`` longer than ``sim.t_max_s`` keeps it running: it ends
+    ``timeout``, or ``bounced`` or ``tipped`` if the vehicle leaves the deck). The log's (x, y) against
+    the deck's frame gives the slip (tests/test_touchdown.py; docs/touchdown.md).
+    """
+    import math
+
+    from quadsim.layout import PHASE
+
+    if cfg.sim.mode != "touchdown":
+        raise ValueError(f'sim.mode = {cfg.sim.mode!r}: ride needs "touchdown" (the model with the deck)')
+    pos, vel, yaw = scenario.platform_state(np.array([0.0, cfg.sim.control_dt_s]), cfg.platform) \
+        if platform_fn is None else (*platform_fn(np.array([0.0, cfg.sim.control_dt_s])), None)
+    if yaw is None:
+        yaw = np.full(2, math.atan2(vel[0][1], vel[0][0]) if np.hypot(*vel[0][:2]) > 0 else 0.0)
+
+    def start(backend: Any, runs: loop.Runs) -> None:
+        c, sn = math.cos(yaw[0]), math.sin(yaw[0])
+        ox, oy = offset_m
+        qa, va = backend.idx.qpos_root, backend.idx.qvel_root
+        q = backend.qpos[0]
+        q[qa:qa + 3] = (pos[0][0] + c * ox - sn * oy, pos[0][1] + sn * ox + c * oy,
+                        pos[0][2] + cfg.touchdown.foot_height_m)
+        q[qa + 3:qa + 7] = (math.cos(0.5 * yaw[0]), 0.0, 0.0, math.sin(0.5 * yaw[0]))
+        backend.qvel[0][va:va + 3] = vel[0]
+        st = runs.S[0]
+        st[S.PHASE], st[S.AIR] = PHASE.touchdown, 1.0
+        for name in ("TDT", "TDVZ", "TDVXY", "TDOFF", "TDTILT", "ONDECK", "NONDECK"):
+            st[getattr(S, name)] = 0.0
+
+    return run(cfg, log=log, platform_fn=platform_fn, _start=start)
