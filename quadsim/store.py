@@ -44,6 +44,10 @@ from quadsim.errors import ConfigError, StoreLocked
 METRICS = ("t_final_s", "miss_m", "min_miss_m", "max_speed_mps", "max_rate_radps", "omega_min_radps",
            "omega_max_radps", "energy_j", "control_steps", "sim_steps", "wall_s")
 _INT_METRICS = ("control_steps", "sim_steps")
+# the touchdown mode's metrics (quadsim.schema), columns added after the first version: a store made
+# before them gets them (NULL for its runs) when a writer opens it
+TOUCHDOWN_METRICS = ("t_touchdown_s", "touchdown_vz_rel_mps", "touchdown_vxy_rel_mps", "touchdown_offset_m",
+                     "touchdown_tilt_deg", "on_deck_s")
 
 APPLICATION_ID = 0x5153494D  # "QSIM" in PRAGMA application_id
 SCHEMA_VERSION = 1
@@ -61,6 +65,7 @@ CREATE TABLE IF NOT EXISTS runs (
     status TEXT NOT NULL,
     error TEXT,
     {", ".join(f"{m} {'INTEGER' if m in _INT_METRICS else 'REAL'}" for m in METRICS)},
+    {", ".join(f"{m} REAL" for m in TOUCHDOWN_METRICS)},
     quadsim_version TEXT NOT NULL,
     mujoco_version TEXT NOT NULL,
     finished_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
@@ -128,6 +133,11 @@ class Store:
                 self.conn.execute("PRAGMA journal_mode=WAL")
                 self.conn.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL survives a process crash
                 self.conn.executescript(_SCHEMA)
+                have = {r[1] for r in self.conn.execute("PRAGMA table_info(runs)")}
+                with self.conn:
+                    for col in TOUCHDOWN_METRICS:
+                        if col not in have:
+                            self.conn.execute(f"ALTER TABLE runs ADD COLUMN {col} REAL")
                 with self.conn:
                     self.conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
                     self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
@@ -241,11 +251,12 @@ class Store:
         :class:`quadsim.sweep.Run` and ``record`` its metrics dict. Returns the rows written."""
         qv, mv = versions()
         cols = ["run_id", "spec_index", "config_json", "grid_json", "seed", "backend", "status", "error",
-                *METRICS, "quadsim_version", "mujoco_version"]
+                *METRICS, *TOUCHDOWN_METRICS, "quadsim_version", "mujoco_version"]
         values = []
         for run, rec in rows:
             values.append((run.run_id, run.index, canonical_json(run.flat), canonical_json(run.grid), run.seed,
-                           backend, rec["status"], rec.get("error"), *[rec.get(m) for m in METRICS], qv, mv))
+                           backend, rec["status"], rec.get("error"), *[rec.get(m) for m in METRICS],
+                           *[rec.get(m) for m in TOUCHDOWN_METRICS], qv, mv))
         if not values:
             return 0
         with self.conn:

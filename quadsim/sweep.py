@@ -10,7 +10,8 @@ A spec::
     "guidance.law" = ["bpg", "lhg"]
     "platform.speed_kmh" = [10, 20, 30]
 
-``seeds`` may be left out (one seed, 0), or replaced by a list of ``sim.seed`` values in ``[grid]``.
+``seeds`` may be left out (one seed, 0), or replaced by a list of ``sim.seed`` values in ``[grid]``;
+``preset = "x500"`` (top level) starts every run from a preset, under ``[base]``.
 Every run's config is built up front (:func:`quadsim.config.build`); any mistake raises
 :class:`~quadsim.config.ConfigError` with one line naming the key, before anything runs.
 
@@ -45,7 +46,7 @@ from quadsim.batch import BACKENDS, run_many
 from quadsim.config import ConfigError
 from quadsim.store import Store, run_id, versions
 
-SPEC_KEYS = ("base", "grid", "seeds")
+SPEC_KEYS = ("base", "grid", "seeds", "preset")
 DEFAULT_CHUNK = 256  # runs per transaction (in-process) and at most per task (pool, Dask)
 
 
@@ -57,6 +58,7 @@ class Spec:
     base: dict[str, Any]
     grid: dict[str, list[Any]]
     seeds: int | None  # None: no seed loop (one seed, or sim.seed given in the grid)
+    preset: dict[str, Any] = field(default_factory=dict)  # the overrides of the spec's preset (under base)
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,7 +82,7 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>") -> Spec:
     """Check a spec's structure and keys (values are checked by :func:`expand`)."""
     for key in data:
         if key not in SPEC_KEYS:
-            raise ConfigError(f"{key}: unknown spec key; a spec has [base], [grid] and seeds")
+            raise ConfigError(f"{key}: unknown spec key; a spec has [base], [grid], seeds and preset")
     base_t = data.get("base", {})
     grid_t = data.get("grid", {})
     if not isinstance(base_t, dict):
@@ -106,7 +108,14 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>") -> Spec:
         for where, table in (("[base]", base), ("[grid]", grid)):
             if "sim.seed" in table:
                 raise ConfigError(f"{where} sim.seed: set by seeds = {seeds}; give one or the other")
-    return Spec(source=source, base=base, grid=grid, seeds=seeds)
+    preset: dict[str, Any] = {}
+    if "preset" in data:
+        from quadsim.presets import PRESETS, preset_overrides
+
+        if not isinstance(data["preset"], str):
+            raise ConfigError(f"preset = {_show(data['preset'])}: must be one of {' | '.join(PRESETS)}")
+        preset = preset_overrides(data["preset"]).copy()
+    return Spec(source=source, base=base, grid=grid, seeds=seeds, preset=preset)
 
 
 def _check_key(where: str, key: str) -> None:
@@ -152,7 +161,7 @@ def expand(spec: Spec) -> list[Run]:
         point = dict(zip(keys, combo, strict=True))
         where = f"grid point {_show(point)}" if keys else "[base]"
         try:
-            cfg = config.build({**spec.base, **point})
+            cfg = config.build({**spec.preset, **spec.base, **point})
             check_run_bounds(cfg, logging=False)  # batched runs keep no log
         except ConfigError as e:
             raise ConfigError(f"{where}: {e}") from None

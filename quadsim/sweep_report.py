@@ -23,8 +23,8 @@ if TYPE_CHECKING:
 EXPORT_METRICS = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j", "miss_m", "max_rate_radps",
                   "omega_min_radps", "omega_max_radps", "control_steps", "sim_steps")
 
-__all__ = ["EXPORT_METRICS", "compare_stores", "export_columns", "export_csv", "format_summary", "plot_summary",
-           "summarize", "wilson_interval"]
+__all__ = ["EXPORT_METRICS", "compare_stores", "export_columns", "export_csv", "format_summary",
+           "format_touchdown_summary", "plot_summary", "summarize", "summarize_touchdown", "wilson_interval"]
 
 WILSON_Z = 1.959963984540054  # the standard normal's 97.5 % quantile: two-sided 95 % intervals
 
@@ -82,6 +82,64 @@ def summarize(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str]) 
                                         "t_final_p50_s", "t_final_p95_s", "t_final_max_s")))
         out.append(stats)
     return out
+
+
+TOUCHDOWN_OUTCOMES = ("landed", "outside_envelope", "bounced", "tipped", "missed_deck", "timeout", "diverged",
+                      "crashed", "error")
+
+
+def summarize_touchdown(runs: Sequence[Run], store_path: str | Path, keys: Sequence[str]) -> list[dict[str, Any]]:
+    """Per grid point of a touchdown sweep: the count of each outcome, the landed rate with its Wilson
+    95 % interval (``landed_lo``, ``landed_hi``), the median time of first contact and the 95th
+    percentiles of the first contact's relative speeds, offset and tilt (over the runs that touched the
+    deck)."""
+    with Store(store_path, readonly=True) as st:
+        rows = st.rows(r.run_id for r in runs)
+    order: dict[str, dict[str, Any]] = {}
+    for r in runs:
+        order.setdefault(_point_key(r.grid, keys), r.grid)
+    by_point: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        by_point.setdefault(_point_key(row["grid"], keys), []).append(row)
+    out = []
+    for pk, grid in order.items():
+        rs = by_point.get(pk, [])
+        n = len(rs)
+        st_: dict[str, Any] = {"grid": grid, "runs": n}
+        for o in TOUCHDOWN_OUTCOMES:
+            st_[o] = int(sum(r["status"] == o for r in rs))
+        st_["landed_rate"] = st_["landed"] / n if n else None
+        st_["landed_lo"], st_["landed_hi"] = wilson_interval(st_["landed"], n) if n else (None, None)
+        on = [r for r in rs if r["status"] in ("landed", "outside_envelope", "bounced", "tipped")]
+
+        def pct(col: str, q: float, rows_: list[dict[str, Any]] = on) -> float | None:
+            v = np.array([r.get(col) for r in rows_ if r.get(col) is not None], dtype=float)
+            return float(np.percentile(v, q)) if v.size else None
+
+        st_["t_touchdown_p50_s"] = pct("t_touchdown_s", 50)
+        for col in ("touchdown_vz_rel_mps", "touchdown_vxy_rel_mps", "touchdown_offset_m", "touchdown_tilt_deg"):
+            st_[f"{col}_p95"] = pct(col, 95)
+        out.append(st_)
+    return out
+
+
+def format_touchdown_summary(stats: Sequence[dict[str, Any]], keys: Sequence[str]) -> str:
+    """A markdown table of :func:`summarize_touchdown`."""
+    def f(v: float | None, fmt: str = ".3f") -> str:
+        return "-" if v is None else format(v, fmt)
+
+    head = [*keys, "runs", *TOUCHDOWN_OUTCOMES, "landed rate", "landed 95 % CI", "t_touchdown p50 s",
+            "v_z rel p95 m/s", "v_xy rel p95 m/s", "offset p95 m", "tilt p95 deg"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in head) + "|"]
+    for s in stats:
+        cells = [_cell(s["grid"].get(k)) for k in keys]
+        cells += [str(s["runs"]), *[str(s[o]) for o in TOUCHDOWN_OUTCOMES], f(s["landed_rate"], ".1%"),
+                  "-" if s["landed_lo"] is None else f"{s['landed_lo']:.1%} – {s['landed_hi']:.1%}",
+                  f(s["t_touchdown_p50_s"], ".2f"), f(s["touchdown_vz_rel_mps_p95"]),
+                  f(s["touchdown_vxy_rel_mps_p95"]), f(s["touchdown_offset_m_p95"]),
+                  f(s["touchdown_tilt_deg_p95"], ".1f")]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def format_summary(stats: Sequence[dict[str, Any]], keys: Sequence[str]) -> str:

@@ -89,7 +89,11 @@ def _sweep(args: argparse.Namespace) -> int:
     sys.stderr.write(f"quadsim sweep: {rep.total} runs, {rep.stored_before} already stored, {rep.ran} run "
                      f"({rep.errors} errors) in {rep.wall_s:.1f} s ({rate:.1f} runs/s) -> {args.store}\n")
     if args.summary:
-        sys.stdout.write(sweep_report.format_summary(sweep_report.summarize(runs, args.store, keys), keys))
+        if any(r.flat.get("sim.mode") == "touchdown" for r in runs):
+            sys.stdout.write(sweep_report.format_touchdown_summary(
+                sweep_report.summarize_touchdown(runs, args.store, keys), keys))
+        else:
+            sys.stdout.write(sweep_report.format_summary(sweep_report.summarize(runs, args.store, keys), keys))
     if args.plot:
         sweep_report.plot_summary(runs, args.store, keys, args.axis, args.plot)
     return 0
