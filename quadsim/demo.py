@@ -8,8 +8,11 @@ It writes:
   (and the 3D view, speed, miss distance, attitude and rotor speeds) for configurations 5 and 6;
 - ``media/conf6_lhg_30kmh.mp4`` (640x480, 30 fps, chase camera) and ``media/conf6_lhg_30kmh.gif``
   (480x360, 15 fps), the video of configuration 6 (LHG, 30 km/h);
-- ``media/demo.gif`` and ``media/fig_conf6_horizontal.png``: copies of the GIF and of conf. 6's
-  horizontal engagement under the names the README embeds (the only media that are committed);
+- ``media/touchdown_x500_racetrack_30kmh.mp4`` and ``.gif``: the x500 landing on the deck on the
+  racetrack at 30 km/h (``sim.mode = "touchdown"``, docs/touchdown.md);
+- ``media/demo.gif``, ``media/touchdown.gif`` and ``media/fig_conf6_horizontal.png``: copies of the GIFs
+  and of conf. 6's horizontal engagement under the names the README embeds (the only media that are
+  committed);
 - and it prints ``quadsim crosscheck``'s report when that module is installed.
 
 Every file is named after the configuration that produced it. Configurations 5 and 6 are taken from
@@ -48,6 +51,37 @@ def _step(what: str, fn: Callable[[], Any], timings: list[tuple[str, float]]) ->
 def _copy(src: Path, dst: Path) -> Path:
     shutil.copyfile(src, dst)
     return dst
+
+
+TOUCHDOWN_LABEL = "touchdown_x500_racetrack_30kmh"
+
+
+def _touchdown_video(render: Any, out: Path, timings: list[tuple[str, float]]) -> list[Path]:
+    """The x500 landing on the deck on the paper's racetrack at 30 km/h (sim.mode = "touchdown"):
+    ``media/touchdown_x500_racetrack_30kmh.mp4`` and ``.gif``, and ``media/touchdown.gif`` for the README."""
+    from quadsim import config, sim
+    from quadsim.presets import PRESETS
+
+    cfg = config.build({**PRESETS["x500"], "sim.mode": "touchdown", "platform.path": "racetrack",
+                        "platform.speed_kmh": 30.0})
+    res = _step("touchdown of the x500 on the racetrack at 30 km/h", lambda: sim.run(cfg), timings)
+    m = res.metrics
+    sys.stdout.write(f"    {res.status} at t = {m['t_touchdown_s']:.2f} s: descent {m['touchdown_vz_rel_mps']:.2f} "
+                     f"m/s, horizontal {m['touchdown_vxy_rel_mps']:.2f} m/s, offset {m['touchdown_offset_m']:.3f} m, "
+                     f"tilt {m['touchdown_tilt_deg']:.1f} deg\n" if m["t_touchdown_s"] is not None else
+                     f"    {res.status}\n")
+    written = []
+    for suffix, speed in ((".mp4", 1.0), (".gif", 2.0)):
+        path = out / f"{TOUCHDOWN_LABEL}{suffix}"
+        stats = _step(f"video of the touchdown -> {path}",
+                      lambda path=path, speed=speed: render.render_run(
+                          cfg, path, traj=res.traj, status=res.status, speed=speed,
+                          title="quadsim  x500 touchdown  racetrack 30 km/h"), timings)
+        sys.stdout.write(f"    {stats['frames']} frames {stats['width']}x{stats['height']} at "
+                         f"{stats['fps']:g} fps: {stats['fps_wall']:.0f} frames/s\n")
+        written.append(path)
+    written.append(_copy(out / f"{TOUCHDOWN_LABEL}.gif", out / "touchdown.gif"))
+    return written
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
                              f"{stats['fps']:g} fps: {stats['fps_wall']:.0f} frames/s\n")
             written.append(path)
         written.append(_copy(out / f"{label6}.gif", out / "demo.gif"))
+        written += _touchdown_video(render, out, timings)
 
     if importlib.util.find_spec("quadsim.crosscheck") is not None:
         from quadsim.cli import main as cli_main
