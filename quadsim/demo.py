@@ -71,7 +71,7 @@ def _touchdown_video(render: Any, out: Path, timings: list[tuple[str, float]]) -
                      f"tilt {m['touchdown_tilt_deg']:.1f} deg\n" if m["t_touchdown_s"] is not None else
                      f"    {res.status}\n")
     written = []
-    for suffix, speed in ((".mp4", 1.0), (".gif", 2.0)):
+    for suffix, speed in ((".mp4", 1.0), (".gif", 3.0)):
         path = out / f"{TOUCHDOWN_LABEL}{suffix}"
         stats = _step(f"video of the touchdown -> {path}",
                       lambda path=path, speed=speed: render.render_run(

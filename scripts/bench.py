@@ -19,6 +19,10 @@ Figures (physics steps per wall second unless noted):
   runs, their Generators and disturbance draws included); ``analytic_kernel_steps_per_s`` its fused
   physics + control kernel alone over the 16384 rows, the steady state without Python.
 - ``table2_wall_s``: ``quadsim.table2.run_table2()`` (six runs in this process) after a warm-up.
+- ``touchdown``: N touchdowns of the x500 (``sim.mode = "touchdown"``, a line at 30 km/h, 4 m/s wind,
+  light turbulence, seeds 0..N-1) through ``batch.run_many`` on the engine: runs/s, sim steps/s,
+  the wall time this gives for 1,000 runs (goal < 300 s, issue 12), beside bare ``mj_step`` of the
+  touchdown model in flight and standing on the deck (contacts cost).
 
 Bare and closed-loop figures are measured in alternating rounds and the medians kept, so load from
 other processes hits both alike. Goals: single >= 40 % of bare mj_step, batch >= 70 % of bare
@@ -41,7 +45,41 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported, for quad
 PHYSICAL = ("x500", ("wind.mean_mps=[4, 0, 0]", 'wind.turbulence="moderate"'))
 
 GOALS = {"single_over_bare": 0.40, "batch_over_bare_batch": 0.70, "analytic_batch_steps_per_s": 6.0e6,
-         "table2_wall_s": 2.0}
+         "table2_wall_s": 2.0, "touchdown_1000_runs_s": 300.0}
+
+
+def touchdown(n: int) -> dict:
+    """Touchdown throughput on the engine (module docstring), after a warm-up that compiles."""
+    import mujoco
+
+    from quadsim import batch, config, engine
+    from quadsim.presets import PRESETS
+
+    def cfgs(k: int) -> list:
+        return [config.build({**PRESETS["x500"], "sim.mode": "touchdown", "platform.path": "line",
+                              "platform.speed_kmh": 30.0, "wind.mean_mps": [4.0, 0.0, 0.0],
+                              "wind.turbulence": "light", "sim.t_max_s": 40.0, "sim.seed": i}) for i in range(k)]
+
+    batch.run_many(cfgs(2), "engine")
+    todo = cfgs(n)
+    t0 = time.perf_counter()
+    out = batch.run_many(todo, "engine", batch=n)
+    wall = time.perf_counter() - t0
+    steps = sum(r["sim_steps"] for r in out)
+    m, idx = engine.model_of(todo[0])
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, idx.key_hover)
+    m.opt.gravity[:] = 0.0  # hovering at the keyframe: no contact
+    air = engine.bare_step_rate(m, d, 0.5)
+    m.opt.gravity[:] = (0.0, 0.0, -9.81)
+    d.qpos[idx.qpos_root:idx.qpos_root + 3] = (50.0, 50.0, 2.0 + todo[0].touchdown.foot_height_m)
+    d.qvel[:] = 0.0
+    d.ctrl[:] = 0.0
+    deck = engine.bare_step_rate(m, d, 0.5)
+    landed = sum(r["status"] == "landed" for r in out)
+    return {"runs": n, "wall_s": wall, "runs_per_s": n / wall, "steps_per_s": steps / wall,
+            "landed": landed, "est_1000_runs_s": 1000.0 * wall / n,
+            "bare_mj_step_in_flight_per_s": air, "bare_mj_step_on_deck_per_s": deck}
 
 
 def bare_mj_step(integrator: str, seconds: float) -> float:
@@ -205,6 +243,10 @@ def main(argv: list[str] | None = None) -> int:
     t2 = table2_wall(1 if q else 3)
     log(f"table2 {t2:.3f} s")
 
+    td = touchdown(16 if q else 128)
+    log(f"touchdown {td['runs_per_s']:.2f} runs/s ({td['steps_per_s']:.0f} steps/s): 1000 runs in "
+        f"{td['est_1000_runs_s']:.0f} s")
+
     res: dict = {
         "bare_mj_step_per_s": statistics.median(bare),
         "bare_mj_step_by_integrator": by_int,
@@ -219,6 +261,7 @@ def main(argv: list[str] | None = None) -> int:
         "analytic_wall_s": statistics.median(w for _, w in ana),
         "analytic_kernel_steps_per_s": kern,
         "table2_wall_s": t2,
+        "touchdown": td,
     }
     res["single_over_bare"] = res["single_steps_per_s"] / res["bare_mj_step_per_s"]
     res["single_x500_wind_over_bare"] = res["single_x500_wind_steps_per_s"] / res["bare_mj_step_per_s"]
@@ -230,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
         "batch_over_bare_batch": res["batch_over_bare_batch"] >= GOALS["batch_over_bare_batch"],
         "analytic_batch_steps_per_s": res["analytic_batch_steps_per_s"] >= GOALS["analytic_batch_steps_per_s"],
         "table2_wall_s": res["table2_wall_s"] <= GOALS["table2_wall_s"],
+        "touchdown_1000_runs_s": td["est_1000_runs_s"] <= GOALS["touchdown_1000_runs_s"],
     }
     if not args.skip_extras:
         res["extras"] = extras(q)
