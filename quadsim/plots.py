@@ -44,6 +44,9 @@ from quadsim.log import Trajectory
 
 FIGURES = ("horizontal", "vertical", "yaw_rate", "pitch_rate", "roll_rate", "3d", "speed", "miss",
            "attitude", "rotors")
+TOUCHDOWN_FIGURES = ("touchdown",)  # drawn for runs of sim.mode = "touchdown" (quadsim plot adds it)
+ALL_FIGURES = FIGURES + TOUCHDOWN_FIGURES
+PHASE_COLOURS = ("none", "tab:orange", "tab:green", "tab:grey")  # approach (not shaded), match, descend, touchdown
 PLATFORM_STYLE = dict(color="tab:blue", linestyle="-", linewidth=1.6, label="platform T")
 QUAD_STYLE = dict(color="tab:red", linestyle="--", linewidth=1.6, label="quadrotor C")
 LAW_STYLE = {"BPG": dict(color="tab:red", linestyle="--"), "LHG": dict(color="tab:purple", linestyle="-.")}
@@ -100,10 +103,12 @@ def figure(name: str, traj: Trajectory, *, label: str = "", capture_m: float | N
     label : appended to the title, e.g. ``"LHG, 30 km/h"``.
     capture_m : m, the capture radius drawn on the miss-distance plot (None: not drawn).
     """
-    if name not in FIGURES:
-        raise ValueError(f"figure {name!r}: must be one of {' | '.join(FIGURES)}")
+    if name not in ALL_FIGURES:
+        raise ValueError(f"figure {name!r}: must be one of {' | '.join(ALL_FIGURES)}")
     if len(traj) < 2:
         raise ValueError(f"trajectory has {len(traj)} rows: at least 2 are needed to plot")
+    if name == "touchdown":
+        return _touchdown_figure(traj, label)
     t = np.asarray(traj.t, float)
     fig = _figure((9.0, 4.2) if name == "vertical" else FIGSIZE)
     if name == "horizontal":
@@ -194,6 +199,49 @@ def figure(name: str, traj: Trajectory, *, label: str = "", capture_m: float | N
     return fig
 
 
+def _touchdown_figure(traj: Trajectory, label: str) -> Figure:
+    """The touchdown mode's last seconds: height of C over the deck, the horizontal offset from its centre
+    and the relative speeds, and the tilt, with the phases shaded (match, descend, touchdown)."""
+    from quadsim.params import PHASES
+
+    t = np.asarray(traj.t, float)
+    ph = np.asarray(traj.phase, float)
+    near = np.nonzero(ph >= 1)[0]
+    k0 = max(0, int(near[0]) - 500) if near.size else 0  # from 0.5 s (at 1 ms) before the match phase
+    sl = slice(k0, None)
+    fig = _figure((7.2, 7.2))
+    axes = [fig.add_subplot(3, 1, i + 1) for i in range(3)]
+    rel = np.asarray(traj.vel, float) - np.asarray(traj.vel_T, float)
+    d = np.hypot(*(np.asarray(traj.pos, float)[:, :2] - np.asarray(traj.pos_T, float)[:, :2]).T)
+    q = np.asarray(traj.quat, float)
+    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
+    axes[0].plot(t[sl], (traj.pos[:, 2] - traj.pos_T[:, 2])[sl], color="k", label="C over the deck's top")
+    axes[0].set_ylabel("height (m)")
+    axes[1].plot(t[sl], d[sl], color="k", label="offset from the deck's centre (m)")
+    axes[1].plot(t[sl], np.hypot(rel[:, 0], rel[:, 1])[sl], color="tab:red", label="horizontal relative speed (m/s)")
+    axes[1].plot(t[sl], -rel[sl, 2], color="tab:blue", linestyle="--", label="descent speed, relative (m/s)")
+    axes[1].set_ylim(0.0, max(1.0, min(3.0, float(np.nanmax(d[sl])) if d[sl].size else 1.0)))
+    axes[1].set_ylabel("m, m/s")
+    axes[2].plot(t[sl], tilt[sl], color="k", label="tilt (deg)")
+    axes[2].set_ylabel("tilt (deg)")
+    axes[2].set_xlabel("t (s)")
+    ts, ps = t[sl], ph[sl]
+    cuts = np.nonzero(np.diff(ps) != 0)[0] + 1
+    spans = [(int(a), int(b) - 1) for a, b in zip(np.r_[0, cuts], np.r_[cuts, ps.size], strict=True)]
+    for ax in axes:
+        named: set[int] = set()
+        for a, b in spans:
+            code = int(ps[a]) if np.isfinite(ps[a]) else 0
+            if 1 <= code < len(PHASES):
+                ax.axvspan(ts[a], ts[b], color=PHASE_COLOURS[code], alpha=0.12,
+                           label=PHASES[code] if ax is axes[0] and code not in named else None)
+                named.add(code)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    _title(axes[0], "Touchdown", label)
+    return fig
+
+
 def plot_run(traj: Trajectory, outdir: str | Path, *, label: str = "", prefix: str = "",
              capture_m: float | None = None, which: Sequence[str] = FIGURES, dpi: int = DPI) -> list[Path]:
     """Draw the figures of one engagement into ``outdir`` as ``{prefix}{name}.png`` (:func:`figure`).
@@ -217,9 +265,9 @@ def plot_run(traj: Trajectory, outdir: str | Path, *, label: str = "", prefix: s
     >>> res = quadsim.run(quadsim.build_config({"sim.t_max_s": 1.0}))
     >>> paths = quadsim.plot(res.traj, "figures/")  # doctest: +SKIP
     """
-    unknown = [w for w in which if w not in FIGURES]
+    unknown = [w for w in which if w not in ALL_FIGURES]
     if unknown:
-        raise ValueError(f"figure {unknown[0]!r}: must be one of {' | '.join(FIGURES)}")
+        raise ValueError(f"figure {unknown[0]!r}: must be one of {' | '.join(ALL_FIGURES)}")
     if len(traj) < 2:
         raise ValueError(f"trajectory has {len(traj)} rows: at least 2 are needed to plot")
     outdir = Path(outdir)

@@ -193,3 +193,14 @@ def test_bad_touchdown_values_name_the_key() -> None:
         config.build({"sim.mode": "land"})
     with pytest.raises(config.ConfigError, match=r"touchdown.final_mps = 2.0: must be <= touchdown.descent_mps"):
         config.build({"touchdown.final_mps": 2.0})
+
+
+def test_the_touchdown_figure_shades_each_phase(line10: sim.RunResult, tmp_path) -> None:  # noqa: ANN001
+    from quadsim import plots
+
+    fig = plots.figure("touchdown", line10.traj, label="x500, 10 km/h")
+    assert len(fig.axes) == 3
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert {"match", "descend", "touchdown"} <= set(labels)
+    [path] = plots.plot_run(line10.traj, tmp_path, which=("touchdown",))
+    assert path.stat().st_size > 10_000

@@ -50,11 +50,12 @@ def _plot(args: argparse.Namespace) -> int:
         label = f"{cfg.guidance.law.upper()}, {cfg.platform.speed_kmh:g} km/h, {res.status}"
     if len(traj) < 2:
         raise UserError(f"the trajectory has {len(traj)} rows: at least 2 are needed to plot")
-    from quadsim.plots import plot_run
+    from quadsim.plots import FIGURES, TOUCHDOWN_FIGURES, plot_run
 
+    which = FIGURES + (TOUCHDOWN_FIGURES if cfg.sim.mode == "touchdown" else ())
     try:
         paths = plot_run(traj, args.outdir, label=label, prefix=args.prefix, capture_m=cfg.sim.capture_m,
-                         dpi=args.dpi)
+                         dpi=args.dpi, which=which)
     except OSError as e:
         raise UserError(f"-o {args.outdir!r}: {e.strerror or e}") from None
     for p in paths:
