@@ -50,6 +50,16 @@ from quadsim.render.overlays import (
 from quadsim.render.timing import frame_times, sample_states
 from quadsim.render.video import DEFAULTS, VideoWriter, check_output, video_format
 
+TOUCHDOWN_BANNER_S = 1.5  # s of simulated time the touchdown's banner and contact marks stay up
+CONTACT_RGBA = (1.0, 0.85, 0.1, 0.9)  # the feet on the deck, just after the first contact
+
+
+def _first_contact(traj: Trajectory) -> int | None:
+    """The log row of a touchdown's first contact (phase code 3), or None."""
+    ph = np.asarray(traj.phase, float)
+    on = np.nonzero(ph == 3.0)[0]
+    return int(on[0]) if on.size else None
+
 
 def _captured(traj: Trajectory, ann: Annotations) -> bool:
     if ann.status:
@@ -116,8 +126,15 @@ def render_video(traj: Trajectory, out: str | Path, *, model: mujoco.MjModel | N
         m_per_px = 2.0 * math.tan(math.radians(r.fovy) / 2.0) / height  # per metre of distance
         final = (f"{(ann.status or ('captured' if captured else 'ended')).upper()}  "
                  f"{traj.t[-1]:.2f} s  miss {traj.miss[-1]:.3f} m")
+        k_td = _first_contact(traj) if ann.touchdown else None
+        feet = [g for g in (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"foot{j}") for j in range(1, 5))
+                if g >= 0]
         if ann.touchdown:
             final = f"{(ann.status or 'ended').upper().replace('_', ' ')}  {traj.t[-1]:.2f} s"
+        td_banner = ""
+        if k_td is not None:
+            rel = np.asarray(traj.vel[k_td], float) - np.asarray(traj.vel_T[k_td], float)
+            td_banner = f"TOUCHDOWN  {-rel[2]:.2f} m/s  drift {math.hypot(rel[0], rel[1]):.2f}"
         from tqdm import tqdm
 
         show = sys.stderr.isatty() if progress is None else progress
@@ -148,6 +165,12 @@ def render_video(traj: Trajectory, out: str | Path, *, model: mujoco.MjModel | N
                         if 2.0 * rb > size:
                             parts.append(spheres(p, rb, rgba, 0.7))
                     banner = ""
+                    if k_td is not None and traj.t[k_td] <= states.t[k] < traj.t[k_td] + TOUCHDOWN_BANNER_S:
+                        banner = td_banner
+                        for g in feet:  # the feet on the deck
+                            fp = r.data.geom_xpos[g]
+                            if fp[2] - T[2] < float(model.geom_size[g, 0]) + 0.01:
+                                parts.append(spheres(fp, 1.6 * float(model.geom_size[g, 0]), CONTACT_RGBA, 0.6))
                     if k >= n_regular or k == len(times) - 1:
                         banner = final
                         if captured:
