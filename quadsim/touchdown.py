@@ -79,14 +79,14 @@ class TouchdownParams:
     approach_height_m: float = 0.8  # m, the approach aims this far above the deck's centre
     match_radius_m: float = 2.0  # m, the match phase begins at this horizontal distance (plus braking)
     brake_mps2: float = 2.5  # m/s^2, deceleration of the match phase's relative-speed profile
-    kp_pos: float = 1.2  # 1/s, position gain of the match and descend phases
+    kp_pos: float = 1.8  # 1/s, position gain of the match and descend phases
     rel_speed_max_mps: float = 8.0  # m/s, largest relative speed the match phase commands
     descent_mps: float = 0.8  # m/s, descent speed relative to the deck
     final_mps: float = 0.2  # m/s, descent speed over the deck at contact
     flare_height_m: float = 0.5  # m, height of the gear above the deck where the descent slows
     align_m: float = 0.12  # m, horizontal distance to the deck's centre that allows the descent
     align_mps: float = 0.15  # m/s, horizontal relative speed that allows the descent
-    omega_p: float = 2.5  # rad/s, the velocity loop's bandwidth in the match and descend phases (PI gains
+    omega_p: float = 3.0  # rad/s, the velocity loop's bandwidth in the match and descend phases (PI gains
     # of Eqs. 43-44 with control.zeta_p)
     descent_tilt_deg: float = 24.0  # deg, the descent begins only below this tilt and stops above it: it
     # waits for a straight, or for a gust to pass
