@@ -49,7 +49,11 @@ def test_example_configs_build(toml) -> None:
     from quadsim import config, sweep
 
     path = ROOT / "examples" / "configs" / toml
-    if "sweep" in toml:
+    if toml == "touchdown_sweep.toml":  # 3 speeds x 3 winds x 2 turbulence levels x 200 seeds, the x500
+        runs = sweep.expand(sweep.load_spec(path))
+        assert len(runs) == 18 * 200
+        assert {r.flat["sim.mode"] for r in runs} == {"touchdown"} and runs[0].flat["quad.mass_kg"] == 2.0
+    elif "sweep" in toml:
         assert len(sweep.expand(sweep.load_spec(path))) == 3 * 16
     else:
         preset = "x500" if "x500" in toml else None
