@@ -53,6 +53,7 @@ from quadsim.driver import Driver, OnResult, error_record, numba_threads, path_t
 from quadsim.layout import I as IX
 from quadsim.layout import P as V
 from quadsim.layout import S
+from quadsim.refcount import borrowed, uncounted
 from quadsim.schema import ST
 
 PERIODS_PER_CALL = 64  # control periods of every row per kernel call (while runs are pending, a block
@@ -76,6 +77,11 @@ def model_indices() -> np.ndarray:
     a[IX.MOCAP] = 0
     a[IX.BODY] = BODY
     return a
+
+
+# The shared kernel, compiled from its own code without reference counting (quadsim.refcount): the
+# blocks below hand it borrowed views of the arrays that the caller of the launch holds.
+_control_step_table = uncounted(kernel.control_step_table, "control_step_table_uncounted")
 
 
 # ---- the model ----------------------------------------------------------------------------------
@@ -201,7 +207,7 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf
     do_log = logbuf.shape[0] == P.shape[0] and logbuf.shape[1] > 1
     lb = logbuf[lo:hi] if do_log else logbuf
     tab = ptab[lo:hi] if ptab.shape[0] > 1 else ptab
-    n = kernel.control_step_table(P[lo:hi], S_[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
+    n = _control_step_table(P[lo:hi], S_[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
                                   mquat[lo:hi], xfrc[lo:hi], I, do_log, lb, tab)
     bq = I[IX.BODY]
     for i in range(lo, hi):
@@ -214,11 +220,15 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf
     return n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _advance_block_many(lo, hi, nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf, ptab, H,  # noqa: N803
                         NSUB, WARN):
     """Up to nmax periods of rows lo..hi-1; stops after a period in which one of them ended when
-    ``stop_on_end``, or when none is left. Returns the rows still RUNNING."""
+    ``stop_on_end``, or when none is left. Returns the rows still RUNNING. Compiled without reference
+    counting, on borrowed views (quadsim.refcount): the caller of the launch holds the arrays."""
+    P, S_, qpos, qvel, ctrl = borrowed(P), borrowed(S_), borrowed(qpos), borrowed(qvel), borrowed(ctrl)
+    mpos, mquat, xfrc, I, logbuf = borrowed(mpos), borrowed(mquat), borrowed(xfrc), borrowed(I), borrowed(logbuf)
+    ptab, H, NSUB, WARN = borrowed(ptab), borrowed(H), borrowed(NSUB), borrowed(WARN)
     n0 = 0
     for i in range(lo, hi):
         if S_[i, S.STATUS] == ST.RUNNING:
