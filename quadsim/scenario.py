@@ -30,7 +30,10 @@ from quadsim.layout import PATH, code, layout
 from quadsim.params import PlatformParams
 
 # Layout of the platform part of the per-run parameter vector (P[P.PL:] in quadsim.kernel).
-PL = layout("PL", ("PATH", "V", "X0", "Y0", "Z0", "HEADING", "H", "RHO", "PI"))
+# HX, HY (the heading's unit vector) and YAW1, YAW2 (T's yaw along the racetrack's first and far
+# straights) are functions of the others, computed once per run by platform_vector with the very
+# operations platform_s would apply per step, so platform_s gives the same bits without the trigonometry.
+PL = layout("PL", ("PATH", "V", "X0", "Y0", "Z0", "HEADING", "H", "RHO", "PI", "HX", "HY", "YAW1", "YAW2"))
 PL_SIZE = len(PL)
 
 
@@ -44,7 +47,17 @@ def platform_vector(pp: PlatformParams) -> np.ndarray:
     v[PL.H] = pp.track_h_m
     v[PL.RHO] = pp.track_rho_m
     v[PL.PI] = pp.pi
+    hx, hy = math.cos(v[PL.HEADING]), math.sin(v[PL.HEADING])
+    v[PL.HX], v[PL.HY] = hx, hy
+    v[PL.YAW1] = _straight_yaw(v[PL.V], hx, hy, 1.0)
+    v[PL.YAW2] = _straight_yaw(v[PL.V], hx, hy, -1.0)
     return v
+
+
+def _straight_yaw(v: float, hx: float, hy: float, d_s: float) -> float:
+    """T's yaw on a racetrack straight run along d_s = +-1 times the heading: platform_s's expression."""
+    lx, d_l = -hy, 0.0
+    return math.atan2(v * (d_s * hy + d_l * hx), v * (d_s * hx + d_l * lx))
 
 
 @njit(cache=True)
@@ -53,7 +66,7 @@ def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, fl
     path = pl[PL.PATH]
     v = pl[PL.V]
     x0, y0, z0 = pl[PL.X0], pl[PL.Y0], pl[PL.Z0]
-    hx, hy = math.cos(pl[PL.HEADING]), math.sin(pl[PL.HEADING])  # heading unit vector
+    hx, hy = pl[PL.HX], pl[PL.HY]  # heading unit vector
     lx, ly = -hy, hx  # its left
     rho = pl[PL.RHO]
     if path == PATH.static or v == 0.0:
@@ -73,8 +86,10 @@ def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, fl
     straight = pl[PL.H] - 2.0 * rho
     arc = pi * rho
     s = (v * t) % (2.0 * straight + 2.0 * arc)
+    yaw = math.nan  # on the straights that of platform_vector
     if s < straight:  # T0 -> T1
         a_s, a_l, d_s, d_l = s, 0.0, 1.0, 0.0
+        yaw = pl[PL.YAW1]
     elif s < straight + arc:  # T1 -> T2, Eq. 23 middle row with psi of Eq. 24
         psi = pi - (s - straight) / rho
         a_s = straight + rho * math.sin(psi)
@@ -84,6 +99,7 @@ def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, fl
         a_s = straight - (s - straight - arc)
         a_l = 2.0 * rho
         d_s, d_l = -1.0, 0.0
+        yaw = pl[PL.YAW2]
     else:  # closing semicircle, the mirror image of the first
         psi = pi - (s - 2.0 * straight - arc) / rho
         a_s = -rho * math.sin(psi)
@@ -93,7 +109,9 @@ def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, fl
     py = y0 + a_s * hy + a_l * ly
     vxx = v * (d_s * hx + d_l * lx)
     vyy = v * (d_s * hy + d_l * ly)
-    return px, py, z0, vxx, vyy, 0.0, math.atan2(vyy, vxx)
+    if yaw != yaw:  # on an arc
+        yaw = math.atan2(vyy, vxx)
+    return px, py, z0, vxx, vyy, 0.0, yaw
 
 
 @njit(cache=True)
