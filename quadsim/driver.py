@@ -31,6 +31,7 @@ from quadsim.config import Config
 from quadsim.errors import check_stop
 from quadsim.layout import NCOL, PATH, P, S
 from quadsim.log import from_table
+from quadsim.params import SimParams
 from quadsim.schema import Status, error_record, record_from_state
 
 OnResult = Callable[[int, dict[str, Any]], None]
@@ -175,11 +176,23 @@ class Driver:
 _PACK_CACHE: dict[Config, np.ndarray] = {}
 
 
+_OTHER_SECTIONS = tuple(f.name for f in dataclasses.fields(Config) if f.name != "sim")
+_SIM_FIELDS = tuple(f.name for f in dataclasses.fields(SimParams) if f.name != "seed")
+
+
+def _pack_key(cfg: Config) -> tuple:
+    """The whole config but its seed, as a key: every section, and every field of ``sim`` but ``seed``
+    (read by name, not rebuilt with dataclasses.replace, which validates the sections again: about 30 us
+    a run, a tenth of a batch's loading)."""
+    sim = cfg.sim
+    return (tuple(getattr(cfg, name) for name in _OTHER_SECTIONS), tuple(getattr(sim, name) for name in _SIM_FIELDS))
+
+
 def _packed(cfg: Config) -> np.ndarray:
-    """kernel.pack(cfg), cached on the whole config with its seed set to 0 (the seed's halves are written
-    into the row per run: :meth:`Driver._prepare`). Every section is in the key, so a section added to
-    Config can never be served another config's row."""
-    key = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, seed=0))
+    """kernel.pack(cfg), cached on the whole config but its seed (:func:`_pack_key`; the seed's halves are
+    written into the row per run: :meth:`Driver._prepare`). Every section is in the key, so a section added
+    to Config can never be served another config's row."""
+    key = _pack_key(cfg)
     row = _PACK_CACHE.get(key)
     if row is None:
         if len(_PACK_CACHE) > 4096:
