@@ -67,13 +67,18 @@ MAXVAL = 1e10  # MuJoCo's mjMAXVAL: a state or acceleration beyond it is a warni
 MINVAL = plant.MINVAL  # MuJoCo's mjMINVAL: a quaternion shorter than this normalises to the identity
 
 
+QA, VA = 0, 0  # the free joint's first qpos and qvel entries
+QVR = (6, 7, 8, 9)  # the rotor hinges' qvel entries
+QPR = (7, 8, 9, 10)  # and their qpos entries
+
+
 def model_indices() -> np.ndarray:
     """The kernel's I vector for these arrays."""
     a = np.zeros(kernel.NI, dtype=np.int64)
-    a[IX.QPOS] = 0
-    a[IX.QVEL] = 0
-    a[IX.QVR1 : IX.QVR1 + 4] = (6, 7, 8, 9)
-    a[IX.QPR1 : IX.QPR1 + 4] = (7, 8, 9, 10)
+    a[IX.QPOS] = QA
+    a[IX.QVEL] = VA
+    a[IX.QVR1 : IX.QVR1 + 4] = QVR
+    a[IX.QPR1 : IX.QPR1 + 4] = QPR
     a[IX.MOCAP] = 0
     a[IX.BODY] = BODY
     return a
@@ -116,11 +121,12 @@ def _stage(P, i, im, ijx, ijy, ijz, q0, v0, w0, g, e, a, d, wrench, fw, tw, hz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, I, h):
+def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, h):
     """One classical RK4 step of h seconds of row i, in place (module docstring): Omega_j = om*, the
     vehicle's applied world force and torque (fx, fy, fz, twx, twy, twz). Returns 1 for a MuJoCo-style
-    warning (a bad state or acceleration), else 0. Rows are indexed, not sliced: no views per step."""
-    qa, va = I[IX.QPOS], I[IX.QVEL]
+    warning (a bad state or acceleration), else 0. Rows are indexed, not sliced: no views per step; the
+    columns are this backend's (:func:`model_indices`), constants the compiler folds."""
+    qa, va = QA, VA
     b, L = P[i, V.B], P[i, V.L]
     phys, hi = plant.is_physical(P, i), b * P[i, V.OMAX2]  # MuJoCo clamps ctrl to the ctrlrange
     thrust, tx, ty, tz = plant.wrench_s(plant.actuator_thrust_s(ctrl[i, 0], phys, hi),
@@ -184,9 +190,9 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
     dr = s * ((wz2 - wz0) * 2.0 + (wz3 - wz0) * 2.0 + (wz4 - wz0))
     ddr = s * (d1z + 2.0 * d2z + 2.0 * d3z + d4z)
     for j in range(4):
-        vr = I[IX.QVR1 + j]
+        vr, pr = QVR[j], QPR[j]
         v0 = qvel[i, vr]
-        qpos[i, I[IX.QPR1 + j]] += h * v0 - dr
+        qpos[i, pr] += h * v0 - dr
         qvel[i, vr] = v0 - ddr
     return warn
 
@@ -194,10 +200,11 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
 @njit(cache=True)
 def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
     """:func:`_rk4` on one row given as 1-D arrays: p (NP,), om (4,) rad/s, qpos (11,), qvel (10,),
-    ctrl (4,) N, xf (6,) world force N and torque N m; in place, returns the warning flag."""
+    ctrl (4,) N, xf (6,) world force N and torque N m; in place, returns the warning flag. The columns
+    are this backend's: I must be :func:`model_indices` (the kernel's index vector, taken for its callers)."""
     return _rk4(0, p.reshape((1, p.size)), om[0], om[1], om[2], om[3], qpos.reshape((1, qpos.size)),
                 qvel.reshape((1, qvel.size)), ctrl.reshape((1, ctrl.size)), xf[0], xf[1], xf[2], xf[3], xf[4], xf[5],
-                I, h)
+                h)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -216,7 +223,7 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf
         for _ in range(NSUB[i]):
             WARN[i] += _rk4(i, P, S_[i, S.OM1], S_[i, S.OM2], S_[i, S.OM3], S_[i, S.OM4], qpos, qvel, ctrl,
                             xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2], xfrc[i, bq, 3], xfrc[i, bq, 4],
-                            xfrc[i, bq, 5], I, H[i])
+                            xfrc[i, bq, 5], H[i])
     return n
 
 
