@@ -69,7 +69,7 @@ def body_velocity_s(vx: float, vy: float, vz: float, phi: float, theta: float, p
     return (a * cth - vz * sth, a * sth * sph - b * cph + vz * cth * sph, a * sth * cph + b * sph + vz * cth * cph)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bpg_s(rx: float, ry: float, rz: float, vx: float, vy: float, vz: float,
           phi: float, theta: float, psi: float, v_c: float, los: int, aero: int
           ) -> tuple[float, float, float]:
@@ -101,7 +101,7 @@ def bpg_s(rx: float, ry: float, rz: float, vx: float, vy: float, vz: float,
     return direction_s(v_c, eta, gamma)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lhg_time_to_go_s(dx: float, dy: float, dz: float, vtx: float, vty: float, vtz: float, v_c: float,
                      no_root: int) -> float:
     """Delta t of Eq. 37 (s) for Delta = C - T (m) and platform velocity v_T (m/s); 0 where none.
@@ -128,7 +128,7 @@ def lhg_time_to_go_s(dx: float, dy: float, dz: float, vtx: float, vty: float, vt
     return dt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lhg_s(dx: float, dy: float, dz: float, vtx: float, vty: float, vtz: float, v_c: float,
           quadrant: bool, no_root: int) -> tuple[float, float, float, float]:
     """Linear homing guidance, Eqs. 32-38: (vcx, vcy, vcz, Delta t).
@@ -152,7 +152,7 @@ def lhg_s(dx: float, dy: float, dz: float, vtx: float, vty: float, vtz: float, v
     return vcx, vcy, vcz, dt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pn_s(rx: float, ry: float, rz: float, rvx: float, rvy: float, rvz: float,
          ux: float, uy: float, uz: float, gain: float, dt: float) -> tuple[float, float, float]:
     """Pure proportional navigation on the command's direction u (unit, world): one step of dt (s).

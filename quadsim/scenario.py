@@ -60,7 +60,7 @@ def _straight_yaw(v: float, hx: float, hy: float, d_s: float) -> float:
     return math.atan2(v * (d_s * hy + d_l * hx), v * (d_s * hx + d_l * lx))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, float, float, float]:
     """Point T at time t (s): (x, y, z, vx, vy, vz, yaw), m, m/s, rad; pl laid out as PL."""
     path = pl[PL.PATH]
@@ -85,7 +85,9 @@ def platform_s(t: float, pl: np.ndarray) -> tuple[float, float, float, float, fl
     pi = pl[PL.PI]
     straight = pl[PL.H] - 2.0 * rho
     arc = pi * rho
-    s = (v * t) % (2.0 * straight + 2.0 * arc)
+    s, lap = v * t, 2.0 * straight + 2.0 * arc
+    if not 0.0 <= s < lap:  # within the first lap s % lap is s itself: fmod only past it
+        s = s % lap
     yaw = math.nan  # on the straights that of platform_vector
     if s < straight:  # T0 -> T1
         a_s, a_l, d_s, d_l = s, 0.0, 1.0, 0.0
