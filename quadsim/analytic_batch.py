@@ -121,11 +121,8 @@ def _stage(P, i, im, ijx, ijy, ijz, q0, v0, w0, g, e, a, d, wrench, fw, tw, hz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, h):
-    """One classical RK4 step of h seconds of row i, in place (module docstring): Omega_j = om*, the
-    vehicle's applied world force and torque (fx, fy, fz, twx, twy, twz). Returns 1 for a MuJoCo-style
-    warning (a bad state or acceleration), else 0. Rows are indexed, not sliced: no views per step; the
-    columns are this backend's (:func:`model_indices`), constants the compiler folds."""
+def _rk4_begin(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz):  # noqa: ANN001, ANN201, N803
+    """Row i's step up to its first stage: (the row's constants, X0, the stage's derivatives K1, warning)."""
     qa, va = QA, VA
     b, L = P[i, V.B], P[i, V.L]
     phys, hi = plant.is_physical(P, i), b * P[i, V.OMAX2]  # MuJoCo clamps ctrl to the ctrlrange
@@ -136,7 +133,7 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
     hz = plant.rotor_momentum_s(P, i, om1, om2, om3, om4)
     im, ijx, ijy, ijz = 1.0 / P[i, V.M], 1.0 / P[i, V.JX], 1.0 / P[i, V.JY], 1.0 / P[i, V.JZ]
 
-    x0, y0, z0 = qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2]
+    x0 = (qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2])
     qw0, qx0, qy0, qz0 = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
     vx0, vy0, vz0 = qvel[i, va], qvel[i, va + 1], qvel[i, va + 2]
     wx0, wy0, wz0 = qvel[i, va + 3], qvel[i, va + 4], qvel[i, va + 5]
@@ -149,26 +146,36 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
             warn = 1
 
     # stage 1 at the state
-    e1w, e1x, e1y, e1z = plant.quat_dot_s(qw0, qx0, qy0, qz0, wx0, wy0, wz0)
+    e1 = plant.quat_dot_s(qw0, qx0, qy0, qz0, wx0, wy0, wz0)
     a1x, a1y, a1z, d1x, d1y, d1z = plant.accel_s(P, i, im, ijx, ijy, ijz,
                                           qw0, qx0, qy0, qz0, vx0, vy0, vz0,
                                           wx0, wy0, wz0, thrust, tx, ty, tz, fx, fy, fz, twx, twy, twz, hz)
     if _bad(a1x) or _bad(a1y) or _bad(a1z) or _bad(d1x) or _bad(d1y) or _bad(d1z):
         warn = 1
-    # stages 2, 3, 4 at X0 + (h/2) K1, X0 + (h/2) K2, X0 + h K3
-    q0, v0, w0 = (qw0, qx0, qy0, qz0), (vx0, vy0, vz0), (wx0, wy0, wz0)
-    wrench, fw, tw = (thrust, tx, ty, tz), (fx, fy, fz), (twx, twy, twz)
-    g = 0.5 * h
-    (vx2, vy2, vz2), (wx2, wy2, wz2), (e2w, e2x, e2y, e2z), (a2x, a2y, a2z), (d2x, d2y, d2z) = _stage(
-        P, i, im, ijx, ijy, ijz, q0, v0, w0, g, (e1w, e1x, e1y, e1z), (a1x, a1y, a1z), (d1x, d1y, d1z),
-        wrench, fw, tw, hz)
-    (vx3, vy3, vz3), (wx3, wy3, wz3), (e3w, e3x, e3y, e3z), (a3x, a3y, a3z), (d3x, d3y, d3z) = _stage(
-        P, i, im, ijx, ijy, ijz, q0, v0, w0, g, (e2w, e2x, e2y, e2z), (a2x, a2y, a2z), (d2x, d2y, d2z),
-        wrench, fw, tw, hz)
-    (vx4, vy4, vz4), (wx4, wy4, wz4), (e4w, e4x, e4y, e4z), (a4x, a4y, a4z), (d4x, d4y, d4z) = _stage(
-        P, i, im, ijx, ijy, ijz, q0, v0, w0, h, (e3w, e3x, e3y, e3z), (a3x, a3y, a3z), (d3x, d3y, d3z),
-        wrench, fw, tw, hz)
+    const = ((im, ijx, ijy, ijz), (thrust, tx, ty, tz), (fx, fy, fz), (twx, twy, twz), hz)
+    x0 = (x0, (qw0, qx0, qy0, qz0), (vx0, vy0, vz0), (wx0, wy0, wz0))
+    return const, x0, (e1, (a1x, a1y, a1z), (d1x, d1y, d1z)), warn
 
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_stage(P, i, const, x0, g, k):  # noqa: ANN001, ANN201, N803
+    """:func:`_stage` of row i at X0 + g K (k = (dq/dt, dv/dt, domega/dt) of the stage before)."""
+    (im, ijx, ijy, ijz), wrench, fw, tw, hz = const
+    _, q0, v0, w0 = x0
+    e, a, d = k
+    v, w, e_, a_, d_ = _stage(P, i, im, ijx, ijy, ijz, q0, v0, w0, g, e, a, d, wrench, fw, tw, hz)
+    return v, w, (e_, a_, d_)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_end(i, qpos, qvel, h, x0, k1, s2, s3, s4):  # noqa: ANN001, ANN201
+    """Row i's RK4 combination of its stages, written in place (qpos normalised, the rotor hinges)."""
+    qa, va = QA, VA
+    (x0, y0, z0), (qw0, qx0, qy0, qz0), (vx0, vy0, vz0), (wx0, wy0, wz0) = x0
+    (e1w, e1x, e1y, e1z), (a1x, a1y, a1z), (d1x, d1y, d1z) = k1
+    (vx2, vy2, vz2), (wx2, wy2, wz2), ((e2w, e2x, e2y, e2z), (a2x, a2y, a2z), (d2x, d2y, d2z)) = s2
+    (vx3, vy3, vz3), (wx3, wy3, wz3), ((e3w, e3x, e3y, e3z), (a3x, a3y, a3z), (d3x, d3y, d3z)) = s3
+    (vx4, vy4, vz4), (wx4, wy4, wz4), ((e4w, e4x, e4y, e4z), (a4x, a4y, a4z), (d4x, d4y, d4z)) = s4
     s = h / 6.0
     qpos[i, qa] = x0 + s * (vx0 + 2.0 * vx2 + 2.0 * vx3 + vx4)
     qpos[i, qa + 1] = y0 + s * (vy0 + 2.0 * vy2 + 2.0 * vy3 + vy4)
@@ -194,7 +201,43 @@ def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, 
         v0 = qvel[i, vr]
         qpos[i, pr] += h * v0 - dr
         qvel[i, vr] = v0 - ddr
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, h):
+    """One classical RK4 step of h seconds of row i, in place (module docstring): Omega_j = om*, the
+    vehicle's applied world force and torque (fx, fy, fz, twx, twy, twz). Returns 1 for a MuJoCo-style
+    warning (a bad state or acceleration), else 0. Rows are indexed, not sliced: no views per step; the
+    columns are this backend's (:func:`model_indices`), constants the compiler folds."""
+    const, x0, k1, warn = _rk4_begin(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz)
+    # stages 2, 3, 4 at X0 + (h/2) K1, X0 + (h/2) K2, X0 + h K3
+    s2 = _rk4_stage(P, i, const, x0, 0.5 * h, k1)
+    s3 = _rk4_stage(P, i, const, x0, 0.5 * h, s2[2])
+    s4 = _rk4_stage(P, i, const, x0, h, s3[2])
+    _rk4_end(i, qpos, qvel, h, x0, k1, s2, s3, s4)
     return warn
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4_two(i, j, P, S_, qpos, qvel, ctrl, xfrc, bq, h):  # noqa: ANN001, ANN201, N803
+    """:func:`_rk4` of rows i and j (of the same step h), their stages interleaved so that the two rows'
+    chains of dependent operations overlap. Returns the two warning flags."""
+    ci, xi, k1i, wi = _rk4_begin(i, P, S_[i, S.OM1], S_[i, S.OM2], S_[i, S.OM3], S_[i, S.OM4], qpos, qvel, ctrl,
+                                 xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2], xfrc[i, bq, 3], xfrc[i, bq, 4],
+                                 xfrc[i, bq, 5])
+    cj, xj, k1j, wj = _rk4_begin(j, P, S_[j, S.OM1], S_[j, S.OM2], S_[j, S.OM3], S_[j, S.OM4], qpos, qvel, ctrl,
+                                 xfrc[j, bq, 0], xfrc[j, bq, 1], xfrc[j, bq, 2], xfrc[j, bq, 3], xfrc[j, bq, 4],
+                                 xfrc[j, bq, 5])
+    g = 0.5 * h
+    s2i = _rk4_stage(P, i, ci, xi, g, k1i)
+    s2j = _rk4_stage(P, j, cj, xj, g, k1j)
+    s3i = _rk4_stage(P, i, ci, xi, g, s2i[2])
+    s3j = _rk4_stage(P, j, cj, xj, g, s2j[2])
+    s4i = _rk4_stage(P, i, ci, xi, h, s3i[2])
+    s4j = _rk4_stage(P, j, cj, xj, h, s3j[2])
+    _rk4_end(i, qpos, qvel, h, xi, k1i, s2i, s3i, s4i)
+    _rk4_end(j, qpos, qvel, h, xj, k1j, s2j, s3j, s4j)
+    return wi, wj
 
 
 @njit(cache=True)
@@ -217,13 +260,27 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf
     n = _control_step_table(P[lo:hi], S_[lo:hi], qpos[lo:hi], qvel[lo:hi], ctrl[lo:hi], mpos[lo:hi],
                                   mquat[lo:hi], xfrc[lo:hi], I, do_log, lb, tab)
     bq = I[IX.BODY]
-    for i in range(lo, hi):
-        if S_[i, S.STATUS] != ST.RUNNING:
-            continue
-        for _ in range(NSUB[i]):
-            WARN[i] += _rk4(i, P, S_[i, S.OM1], S_[i, S.OM2], S_[i, S.OM3], S_[i, S.OM4], qpos, qvel, ctrl,
-                            xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2], xfrc[i, bq, 3], xfrc[i, bq, 4],
-                            xfrc[i, bq, 5], H[i])
+    held = -1  # a RUNNING row waiting for a partner: rows of the same step go in pairs (_rk4_two)
+    for i in range(lo, hi + 1):
+        if i < hi:
+            if S_[i, S.STATUS] != ST.RUNNING:
+                continue
+            if held < 0:
+                held = i
+                continue
+            if NSUB[i] == NSUB[held] and H[i] == H[held]:
+                for _ in range(NSUB[i]):
+                    wa, wb = _rk4_two(held, i, P, S_, qpos, qvel, ctrl, xfrc, bq, H[i])
+                    WARN[held] += wa
+                    WARN[i] += wb
+                held = -1
+                continue
+        if held >= 0:  # the row left without a partner (the last, or one of another step)
+            for _ in range(NSUB[held]):
+                WARN[held] += _rk4(held, P, S_[held, S.OM1], S_[held, S.OM2], S_[held, S.OM3], S_[held, S.OM4],
+                                   qpos, qvel, ctrl, xfrc[held, bq, 0], xfrc[held, bq, 1], xfrc[held, bq, 2],
+                                   xfrc[held, bq, 3], xfrc[held, bq, 4], xfrc[held, bq, 5], H[held])
+            held = i if i < hi else -1
     return n
 
 
