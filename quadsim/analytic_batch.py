@@ -120,9 +120,27 @@ def _stage(P, i, im, ijx, ijy, ijz, q0, v0, w0, g, e, a, d, wrench, fw, tw, hz):
     return (vx, vy, vz), (wx, wy, wz), (ew, ex, ey, ez), (ax, ay, az), (dx, dy, dz)
 
 
+# A row's step constants (AnalyticEngine.h): the step and what the step divides by, computed once per run
+# with the very operations the step would apply (1 / m, 1 / J, h / 6), so the step gives the same bits.
+K_H, K_SIXTH, K_IM, K_IJX, K_IJY, K_IJZ = range(6)
+NK = 6
+
+
+@njit(cache=True, inline="always")
+def step_constants(h, p):  # noqa: ANN001, ANN201
+    """(h, h / 6, 1 / m, 1 / J_x, 1 / J_y, 1 / J_z) of a step h s of the vehicle of parameter row p (NP,)."""
+    return h, h / 6.0, 1.0 / p[V.M], 1.0 / p[V.JX], 1.0 / p[V.JY], 1.0 / p[V.JZ]
+
+
+@njit(cache=True, inline="always")
+def _row_constants(H, i):  # noqa: ANN001, ANN201, N803
+    return H[i, K_H], H[i, K_SIXTH], H[i, K_IM], H[i, K_IJX], H[i, K_IJY], H[i, K_IJZ]
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4_begin(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz):  # noqa: ANN001, ANN201, N803
-    """Row i's step up to its first stage: (the row's constants, X0, the stage's derivatives K1, warning)."""
+def _rk4_begin(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, k):  # noqa: ANN001, ANN201, N803
+    """Row i's step up to its first stage: (the row's constants, X0, the stage's derivatives K1, warning);
+    k is the row's step constants (:func:`step_constants`)."""
     qa, va = QA, VA
     b, L = P[i, V.B], P[i, V.L]
     phys, hi = plant.is_physical(P, i), b * P[i, V.OMAX2]  # MuJoCo clamps ctrl to the ctrlrange
@@ -131,7 +149,7 @@ def _rk4_begin(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy,
                                         plant.actuator_thrust_s(ctrl[i, 2], phys, hi),
                                         plant.actuator_thrust_s(ctrl[i, 3], phys, hi), b, P[i, V.DRAG], L)
     hz = plant.rotor_momentum_s(P, i, om1, om2, om3, om4)
-    im, ijx, ijy, ijz = 1.0 / P[i, V.M], 1.0 / P[i, V.JX], 1.0 / P[i, V.JY], 1.0 / P[i, V.JZ]
+    im, ijx, ijy, ijz = k[K_IM], k[K_IJX], k[K_IJY], k[K_IJZ]
 
     x0 = (qpos[i, qa], qpos[i, qa + 1], qpos[i, qa + 2])
     qw0, qx0, qy0, qz0 = qpos[i, qa + 3], qpos[i, qa + 4], qpos[i, qa + 5], qpos[i, qa + 6]
@@ -168,15 +186,16 @@ def _rk4_stage(P, i, const, x0, g, k):  # noqa: ANN001, ANN201, N803
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4_end(i, qpos, qvel, h, x0, k1, s2, s3, s4):  # noqa: ANN001, ANN201
+def _rk4_end(i, qpos, qvel, k, x0, k1, s2, s3, s4):  # noqa: ANN001, ANN201
     """Row i's RK4 combination of its stages, written in place (qpos normalised, the rotor hinges)."""
+    h = k[K_H]
     qa, va = QA, VA
     (x0, y0, z0), (qw0, qx0, qy0, qz0), (vx0, vy0, vz0), (wx0, wy0, wz0) = x0
     (e1w, e1x, e1y, e1z), (a1x, a1y, a1z), (d1x, d1y, d1z) = k1
     (vx2, vy2, vz2), (wx2, wy2, wz2), ((e2w, e2x, e2y, e2z), (a2x, a2y, a2z), (d2x, d2y, d2z)) = s2
     (vx3, vy3, vz3), (wx3, wy3, wz3), ((e3w, e3x, e3y, e3z), (a3x, a3y, a3z), (d3x, d3y, d3z)) = s3
     (vx4, vy4, vz4), (wx4, wy4, wz4), ((e4w, e4x, e4y, e4z), (a4x, a4y, a4z), (d4x, d4y, d4z)) = s4
-    s = h / 6.0
+    s = k[K_SIXTH]
     qpos[i, qa] = x0 + s * (vx0 + 2.0 * vx2 + 2.0 * vx3 + vx4)
     qpos[i, qa + 1] = y0 + s * (vy0 + 2.0 * vy2 + 2.0 * vy3 + vy4)
     qpos[i, qa + 2] = z0 + s * (vz0 + 2.0 * vz2 + 2.0 * vz3 + vz4)
@@ -204,30 +223,33 @@ def _rk4_end(i, qpos, qvel, h, x0, k1, s2, s3, s4):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, h):
-    """One classical RK4 step of h seconds of row i, in place (module docstring): Omega_j = om*, the
-    vehicle's applied world force and torque (fx, fy, fz, twx, twy, twz). Returns 1 for a MuJoCo-style
+def _rk4(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, k):
+    """One classical RK4 step of row i, in place (module docstring): Omega_j = om*, the vehicle's applied
+    world force and torque (fx, fy, fz, twx, twy, twz), k the row's step constants (:func:`step_constants`:
+    the step h and what the step divides by, once per run). Returns 1 for a MuJoCo-style
     warning (a bad state or acceleration), else 0. Rows are indexed, not sliced: no views per step; the
     columns are this backend's (:func:`model_indices`), constants the compiler folds."""
-    const, x0, k1, warn = _rk4_begin(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz)
+    const, x0, k1, warn = _rk4_begin(i, P, om1, om2, om3, om4, qpos, qvel, ctrl, fx, fy, fz, twx, twy, twz, k)
     # stages 2, 3, 4 at X0 + (h/2) K1, X0 + (h/2) K2, X0 + h K3
+    h = k[K_H]
     s2 = _rk4_stage(P, i, const, x0, 0.5 * h, k1)
     s3 = _rk4_stage(P, i, const, x0, 0.5 * h, s2[2])
     s4 = _rk4_stage(P, i, const, x0, h, s3[2])
-    _rk4_end(i, qpos, qvel, h, x0, k1, s2, s3, s4)
+    _rk4_end(i, qpos, qvel, k, x0, k1, s2, s3, s4)
     return warn
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4_two(i, j, P, S_, qpos, qvel, ctrl, xfrc, bq, h):  # noqa: ANN001, ANN201, N803
+def _rk4_two(i, j, P, S_, qpos, qvel, ctrl, xfrc, bq, ki, kj):  # noqa: ANN001, ANN201, N803
     """:func:`_rk4` of rows i and j (of the same step h), their stages interleaved so that the two rows'
     chains of dependent operations overlap. Returns the two warning flags."""
     ci, xi, k1i, wi = _rk4_begin(i, P, S_[i, S.OM1], S_[i, S.OM2], S_[i, S.OM3], S_[i, S.OM4], qpos, qvel, ctrl,
                                  xfrc[i, bq, 0], xfrc[i, bq, 1], xfrc[i, bq, 2], xfrc[i, bq, 3], xfrc[i, bq, 4],
-                                 xfrc[i, bq, 5])
+                                 xfrc[i, bq, 5], ki)
     cj, xj, k1j, wj = _rk4_begin(j, P, S_[j, S.OM1], S_[j, S.OM2], S_[j, S.OM3], S_[j, S.OM4], qpos, qvel, ctrl,
                                  xfrc[j, bq, 0], xfrc[j, bq, 1], xfrc[j, bq, 2], xfrc[j, bq, 3], xfrc[j, bq, 4],
-                                 xfrc[j, bq, 5])
+                                 xfrc[j, bq, 5], kj)
+    h = ki[K_H]
     g = 0.5 * h
     s2i = _rk4_stage(P, i, ci, xi, g, k1i)
     s2j = _rk4_stage(P, j, cj, xj, g, k1j)
@@ -235,8 +257,8 @@ def _rk4_two(i, j, P, S_, qpos, qvel, ctrl, xfrc, bq, h):  # noqa: ANN001, ANN20
     s3j = _rk4_stage(P, j, cj, xj, g, s2j[2])
     s4i = _rk4_stage(P, i, ci, xi, h, s3i[2])
     s4j = _rk4_stage(P, j, cj, xj, h, s3j[2])
-    _rk4_end(i, qpos, qvel, h, xi, k1i, s2i, s3i, s4i)
-    _rk4_end(j, qpos, qvel, h, xj, k1j, s2j, s3j, s4j)
+    _rk4_end(i, qpos, qvel, ki, xi, k1i, s2i, s3i, s4i)
+    _rk4_end(j, qpos, qvel, kj, xj, k1j, s2j, s3j, s4j)
     return wi, wj
 
 
@@ -247,7 +269,7 @@ def rk4_step_row(p, om, qpos, qvel, ctrl, xf, I, h):
     are this backend's: I must be :func:`model_indices` (the kernel's index vector, taken for its callers)."""
     return _rk4(0, p.reshape((1, p.size)), om[0], om[1], om[2], om[3], qpos.reshape((1, qpos.size)),
                 qvel.reshape((1, qvel.size)), ctrl.reshape((1, ctrl.size)), xf[0], xf[1], xf[2], xf[3], xf[4], xf[5],
-                h)
+                step_constants(h, p))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -268,9 +290,10 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf
             if held < 0:
                 held = i
                 continue
-            if NSUB[i] == NSUB[held] and H[i] == H[held]:
+            if NSUB[i] == NSUB[held] and H[i, K_H] == H[held, K_H]:
+                ka, kb = _row_constants(H, held), _row_constants(H, i)
                 for _ in range(NSUB[i]):
-                    wa, wb = _rk4_two(held, i, P, S_, qpos, qvel, ctrl, xfrc, bq, H[i])
+                    wa, wb = _rk4_two(held, i, P, S_, qpos, qvel, ctrl, xfrc, bq, ka, kb)
                     WARN[held] += wa
                     WARN[i] += wb
                 held = -1
@@ -279,7 +302,8 @@ def _advance_block(lo, hi, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc, I, logbuf
             for _ in range(NSUB[held]):
                 WARN[held] += _rk4(held, P, S_[held, S.OM1], S_[held, S.OM2], S_[held, S.OM3], S_[held, S.OM4],
                                    qpos, qvel, ctrl, xfrc[held, bq, 0], xfrc[held, bq, 1], xfrc[held, bq, 2],
-                                   xfrc[held, bq, 3], xfrc[held, bq, 4], xfrc[held, bq, 5], H[held])
+                                   xfrc[held, bq, 3], xfrc[held, bq, 4], xfrc[held, bq, 5],
+                                   _row_constants(H, held))
             held = i if i < hi else -1
     return n
 
@@ -330,6 +354,11 @@ def advance_serial(nmax, stop_on_end, P, S_, qpos, qvel, ctrl, mpos, mquat, xfrc
                                I, logbuf, ptab, H, NSUB, WARN)
 
 
+def _step_constants_py(h: float, p: np.ndarray) -> tuple[float, ...]:
+    """:func:`step_constants` in Python (the same IEEE operations, so the same bits)."""
+    return h, h / 6.0, 1.0 / float(p[V.M]), 1.0 / float(p[V.JX]), 1.0 / float(p[V.JY]), 1.0 / float(p[V.JZ])
+
+
 # ---- backend ------------------------------------------------------------------------------------
 class AnalyticEngine:
     """The analytic model's state arrays for nslots rows (engine layout, module docstring), a backend of
@@ -342,7 +371,7 @@ class AnalyticEngine:
         self.mocap_pos = np.zeros((nslots, NMOCAP, 3))
         self.mocap_quat = np.zeros((nslots, NMOCAP, 4))
         self.xfrc = np.zeros((nslots, NBODY, 6))
-        self.h = np.zeros(nslots)
+        self.h = np.zeros((nslots, NK))  # each row's step constants (step_constants)
         self.nsub = np.ones(nslots, dtype=np.int64)
         self.warn = np.zeros(nslots, dtype=np.int64)
         self.I = model_indices()
@@ -397,7 +426,7 @@ class AnalyticDriver(Driver):
             raise ValueError(f"sim.integrator = {cfg.sim.integrator!r}: the analytic backend models rk4 only")
         hub_inertia(cfg.quad)  # the engine's MJCF cannot represent this vehicle: the same error here
         super()._prepare(slot, cfg)
-        self.phys.h[slot] = cfg.sim.dt_s
+        self.phys.h[slot] = _step_constants_py(cfg.sim.dt_s, self.runs.P[slot])
         self.phys.nsub[slot] = cfg.sim.n_substeps
 
 
