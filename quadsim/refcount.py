@@ -22,6 +22,7 @@ from __future__ import annotations
 import types as pytypes
 from typing import Any
 
+import numpy as np
 from numba import config, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -66,7 +67,9 @@ def _stack_empty(typingctx, n):  # noqa: ARG001 - numba's intrinsic signature
     return arrty(n), codegen
 
 
-_STACK_NP = pytypes.ModuleType("quadsim.refcount.stack_numpy")  # the ``np`` an uncounted twin sees
+# The ``np`` an uncounted twin sees: numpy's own names, but np.empty on the stack.
+_STACK_NP = pytypes.ModuleType("quadsim.refcount.stack_numpy")
+_STACK_NP.__dict__.update({k: v for k, v in np.__dict__.items() if not k.startswith("__")})
 _STACK_NP.empty = _stack_empty
 
 
