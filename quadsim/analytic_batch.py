@@ -80,7 +80,7 @@ def model_indices() -> np.ndarray:
     a[IX.QVEL] = VA
     a[IX.QVR1 : IX.QVR1 + 4] = QVR
     a[IX.QPR1 : IX.QPR1 + 4] = QPR
-    a[IX.MOCAP] = 0
+    a[IX.MOCAP] = -1  # the platform's pose is the kernel's (point T), nothing here reads a mocap body
     a[IX.BODY] = BODY
     a[IX.QPDK] = a[IX.QVDK] = -1  # no deck joints: the analytic backend has no contact (no touchdown mode)
     return a

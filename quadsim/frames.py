@@ -75,7 +75,7 @@ def quat_from_euler321_s(phi: float, theta: float, psi: float) -> tuple[float, f
     """Unit quaternion [w, x, y, z] of 3-2-1 Euler angles (rad)."""
     cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
     cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    cy, sy = (1.0, 0.0) if psi == 0.0 else (math.cos(0.5 * psi), math.sin(0.5 * psi))  # the exact values
     return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
             cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 

@@ -67,6 +67,9 @@ NS = len(S)
 NI = len(I)
 
 
+DERIVED = ("KXM", "KYM", "KZM", "KSPD")  # P fields computed from the others at the end of pack
+
+
 def pack(cfg: Config) -> np.ndarray:
     """One run's parameter row (NP,) for the kernels (layout :data:`quadsim.layout.P`)."""
     q, c, gd, sp, dp = cfg.quad, cfg.control, cfg.guidance, cfg.sim, cfg.disturbance
@@ -104,8 +107,12 @@ def pack(cfg: Config) -> np.ndarray:
     p = np.zeros(NP)
     p[:NV] = plant.vehicle_row(q)
     for name in P._fields[NV:-1]:  # after the vehicle block, every field but PL (the platform vector)
-        p[getattr(P, name)] = vals[name]
+        if name not in DERIVED:
+            p[getattr(P, name)] = vals[name]
     p[P.PL:] = scenario.platform_vector(cfg.platform)
+    # per-run quotients the stages would otherwise divide out every step (the same IEEE divisions)
+    p[P.KXM], p[P.KYM], p[P.KZM] = p[P.KX] / p[P.M], p[P.KY] / p[P.M], p[P.KZ] / p[P.M]
+    p[P.KSPD] = p[P.KSP] / p[P.KSD]  # Eq. 46's rate command (quadsim.control.rate_command_s): K_sp / K_sd e + ff
     return p
 
 
@@ -245,7 +252,7 @@ def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt, k
         ffz = (vcz - s[S.VCPZ]) / dt
     m = p[P.M]
     upx, upy, upz = ctl.velocity_pi_s(vx, vy, vz, vcx, vcy, vcz, s[S.INTX], s[S.INTY], s[S.INTZ], ffx, ffy, ffz,
-                                      kpp, kpi, p[P.KX] / m, p[P.KY] / m, p[P.KZ] / m, p[P.G] * p[P.GFF])
+                                      kpp, kpi, p[P.KXM], p[P.KYM], p[P.KZM], p[P.G] * p[P.GFF])
     psi_inv = psi if p[P.INVYAW] == INVYAW.actual else 0.0  # the yaw of Eqs. 20-21's inversion; psi_d = 0
     phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, psi_inv, 10.0)
     phi_d, theta_d, saturated = ctl.tilt_limit_s(phi_d, theta_d, p[P.TILT])
@@ -298,9 +305,9 @@ def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, firs
             sd, cd, st, ct = math.sin(phi_d), math.cos(phi_d), math.sin(theta_d), math.cos(theta_d)
             fx, fy, fz = frames.body_rates_from_euler_sc_s(sd, cd, st, ct, dphi_d, dth_d, dpsi_d)
             gx, gy, gz = frames.body_accel_from_euler_sc_s(aphi, ath, apsi, sd, cd, st, ct, dphi_d, dth_d, dpsi_d)
-        rp = ctl.rate_command_s(kp, kd, -ex, fx)
-        rq = ctl.rate_command_s(kp, kd, -ey, fy)
-        rr = ctl.rate_command_s(kp, kd, -ez, fz)
+        rp = p[P.KSPD] * -ex + fx
+        rq = p[P.KSPD] * -ey + fy
+        rr = p[P.KSPD] * -ez + fz
         limited = False
         if limit_on:
             limited = abs(rp) > lim or abs(rq) > lim
@@ -312,9 +319,9 @@ def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, firs
         ephi_r, eth_r, epsi_r = wp, wq, wr  # the paper: Euler rates taken as body rates
     else:
         ephi_r, eth_r, epsi_r = frames.euler_rates_sc_s(sphi, cphi, cth, sth, wp, wq, wr)
-    rphi = ctl.rate_command_s(kp, kd, phi_d - phi, dphi_d)
-    rth = ctl.rate_command_s(kp, kd, theta_d - theta, dth_d)
-    rpsi = ctl.rate_command_s(kp, kd, ctl.wrap_s(psi_d - psi), dpsi_d)
+    rphi = p[P.KSPD] * (phi_d - phi) + dphi_d
+    rth = p[P.KSPD] * (theta_d - theta) + dth_d
+    rpsi = p[P.KSPD] * ctl.wrap_s(psi_d - psi) + dpsi_d
     limited = False
     if limit_on:
         limited = abs(rphi) > lim or abs(rth) > lim
@@ -394,9 +401,10 @@ def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, wind_w, mocap_pos, m
     and the wind's share of the drag, K o w: the engine's damping (and the analytic plant's) applies
     -K o v, so the vehicle feels -K o (v - w), the drag of its air-relative velocity."""
     mo = idx[I.MOCAP]
-    mocap_pos[i, mo, 0], mocap_pos[i, mo, 1], mocap_pos[i, mo, 2] = xt, yt, zt
-    mocap_quat[i, mo, 0], mocap_quat[i, mo, 1] = math.cos(0.5 * yawt), 0.0
-    mocap_quat[i, mo, 2], mocap_quat[i, mo, 3] = 0.0, math.sin(0.5 * yawt)
+    if mo >= 0:  # (the analytic backend has no mocap body: -1)
+        mocap_pos[i, mo, 0], mocap_pos[i, mo, 1], mocap_pos[i, mo, 2] = xt, yt, zt
+        mocap_quat[i, mo, 0], mocap_quat[i, mo, 1] = math.cos(0.5 * yawt), 0.0
+        mocap_quat[i, mo, 2], mocap_quat[i, mo, 3] = 0.0, math.sin(0.5 * yawt)
     fx = fy = fz = twx = twy = twz = 0.0
     if p[P.DISTON] == 1.0:
         seed = disturbance.seed_from_halves_s(p[P.SEEDHI], p[P.SEEDLO])

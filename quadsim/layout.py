@@ -87,6 +87,7 @@ P_NAMES = VEHICLE_NAMES + (
     "TDTG", "TDWAIT",  # the descent's tilt gate (a cosine) and how long it may hold the descent, s
     "TDKPP", "TDKPI",  # the velocity loop's PI gains in the match and descend phases
     "TDLVL", "TDCAP",  # the flare: below this gear height (m) the commanded tilt is capped (rad)
+    "KXM", "KYM", "KZM", "KSPD",  # K_x / m, K_y / m, K_z / m and K_sp / K_sd, per run (kernel.pack)
     "PL",  # first entry of the platform vector (quadsim.scenario.PL, PL_SIZE entries)
 )
 P = layout("P", P_NAMES)

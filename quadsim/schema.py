@@ -109,20 +109,22 @@ HEADLINE = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j")
 EXPORT_METRICS = HEADLINE + tuple(n for n in METRIC_NAMES if n not in HEADLINE and n != "wall_s")
 
 
+_STATE_COLUMNS: list[tuple[str, int, bool]] | None = None  # (metric, S index, is int), built on first use
+
+
 def record_from_state(s: Any, sim_steps: int, wall_s: float) -> dict[str, Any]:
     """The record of one run (keys :data:`RECORD_KEYS`) from its final state row (quadsim.layout.S)."""
+    global _STATE_COLUMNS
     from quadsim.layout import S
 
-    rec: dict[str, Any] = {"status": Status(int(s[S.STATUS])).label}
-    for m in METRICS:
-        if m.state is None:
-            continue
-        v = float(s[getattr(S, m.state)])
-        if m.kind is int:
-            rec[m.name] = int(v)
-        else:
-            rec[m.name] = v if math.isfinite(v) else None
-    rec["sat_fraction"] = float(s[S.NSAT]) / max(1.0, float(s[S.NCTRL]))
+    if _STATE_COLUMNS is None:
+        _STATE_COLUMNS = [(m.name, getattr(S, m.state), m.kind is int) for m in METRICS if m.state is not None]
+    row = s.tolist() if hasattr(s, "tolist") else [float(v) for v in s]  # one conversion, not one per metric
+    rec: dict[str, Any] = {"status": Status(int(row[S.STATUS])).label}
+    for name, k, is_int in _STATE_COLUMNS:
+        v = float(row[k])
+        rec[name] = int(v) if is_int else (v if math.isfinite(v) else None)
+    rec["sat_fraction"] = float(row[S.NSAT]) / max(1.0, float(row[S.NCTRL]))
     rec["sim_steps"] = int(sim_steps)
     rec["wall_s"] = float(wall_s)
     return {k: rec[k] for k in RECORD_KEYS}

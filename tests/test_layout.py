@@ -32,6 +32,9 @@ def test_pack_fills_every_field_from_the_config() -> None:
     assert p[P.LAW] == layout.LAW.pn and p[P.LIMITS] == layout.LIMITS.state and p[P.FF] == layout.FF.difference
     assert p[P.PNG] == 4.5 and p[P.TMAX] == 2.5 and p[P.KMAX] == kernel.log_rows_needed(cfg) == 2501
     assert p[P.DT] == cfg.sim.control_dt_s and p[P.M] == cfg.quad.mass_kg
+    # the per-run quotients are the kernel's own divisions, to the bit
+    assert p[P.KXM] == p[P.KX] / p[P.M] and p[P.KZM] == p[P.KZ] / p[P.M] and p[P.KSPD] == p[P.KSP] / p[P.KSD]
+    assert p[P.KSPD] != 0.0 and p[P.KXM] != 0.0
 
 
 def test_log_columns_are_the_kernels_log_layout() -> None:
