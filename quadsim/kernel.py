@@ -291,7 +291,7 @@ def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, firs
     sphi, cphi, sth, cth = sc
     wp, wq, wr = rates
     dphi_d, dth_d, dpsi_d, aphi, ath, apsi = _attitude_ff(p, s, phi_d, theta_d, psi_d, first, dt)
-    kp, kd = p[P.KSP], p[P.KSD]
+    kd = p[P.KSD]
     jx, jy, jz, jv = p[P.JX], p[P.JY], p[P.JZ], p[P.JV]
     lim = p[P.RLIM]
     limit_on = p[P.LIMITS] == LIMITS.command
