@@ -4,6 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
+# the same folder as quadsim's own default inside .venv (quadsim/_cache.py), warmed by make install
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.venv/numba-cache
 
 .PHONY: install demo test test-fast lint bench clean
@@ -13,6 +14,8 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	@$(BIN)/python -m quadsim.egl_check || true
+	@echo "compiling quadsim's kernels into $(NUMBA_CACHE_DIR) (about 2 minutes, once)"
+	$(BIN)/python -m quadsim._warm
 	@touch $(STAMP)
 
 install: $(STAMP)

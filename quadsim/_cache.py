@@ -22,10 +22,21 @@ def source_hash() -> str:
     return h.hexdigest()[:12]
 
 
+def default_base() -> str:
+    """Where the cache lives when nothing says: inside the virtual environment quadsim runs in (where
+    ``make install`` warms it, :mod:`quadsim._warm`, and the Makefile's targets look), else the user's
+    cache folder."""
+    import sys
+
+    if sys.prefix != sys.base_prefix:
+        return os.path.join(sys.prefix, "numba-cache")
+    return os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "quadsim")
+
+
 def configure() -> None:
     base = os.environ.get("QUADSIM_NUMBA_CACHE") or os.environ.get("NUMBA_CACHE_DIR")
     if not base:
-        base = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "quadsim")
+        base = default_base()
     os.environ["QUADSIM_NUMBA_CACHE"] = base
     os.environ["NUMBA_CACHE_DIR"] = os.path.join(base, f"numba-{source_hash()}")
     _prune(Path(base))
