@@ -135,7 +135,6 @@ def test_first_contact_is_when_mujoco_makes_one(line10: sim.RunResult) -> None:
     assert not mujoco_touch(k - 10)  # 10 ms before: no contact in either
     assert mujoco_touch(k + 10)  # 10 ms after the kernel saw it (within 2 mm), MuJoCo penetrates
     # and the kernel's test on the same rows
-    p = np.zeros(200)
     from quadsim import kernel
 
     p = kernel.pack(cfg)
