@@ -422,16 +422,15 @@ class AnalyticDriver(Driver):
         self.nmax = int(chunk) if chunk is not None else PERIODS_PER_CALL
 
     def _prepare(self, slot: int, cfg: Config) -> None:
-        from quadsim.model import hub_inertia
-
+        # (a vehicle the engine's MJCF cannot represent never gets here: QuadParams refuses to be built,
+        # quadsim.params.QuadParams._check_hub, so both backends give the same error record)
         if cfg.sim.integrator != "rk4":
             raise ValueError(f"sim.integrator = {cfg.sim.integrator!r}: the analytic backend models rk4 only")
         if cfg.sim.mode != "intercept":
             raise ValueError(f"sim.mode = {cfg.sim.mode!r}: the analytic backend has no contact; use the engine")
-        hub_inertia(cfg.quad)  # the engine's MJCF cannot represent this vehicle: the same error here
         super()._prepare(slot, cfg)
         self.phys.h[slot] = _step_constants_py(cfg.sim.dt_s, self.runs.P[slot])
-        self.phys.nsub[slot] = cfg.sim.n_substeps
+        self.phys.nsub[slot] = self.nsub[slot]
 
 
 def run_analytic(cfgs: Sequence[Config], batch: int = 16384, *, nthread: int = 0, chunk: int | None = None,

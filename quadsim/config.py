@@ -221,12 +221,30 @@ def build(overrides: dict[str, Any] | None = None) -> Config:
     made: dict[str, Any] = {}
     for section, cls in SECTIONS.items():
         try:
-            made[section] = cls(**per[section])
+            made[section] = _section(section, cls, per[section])
         except ValueError as e:
             raise ConfigError(str(e)) from None
     cfg = Config(**made)
     _check_cross(cfg)
     return cfg
+
+
+_SECTION_CACHE: dict[tuple, Any] = {}
+
+
+def _section(section: str, cls: type, kw: dict[str, Any]) -> Any:
+    """``cls(**kw)``, shared between configs: the sections are frozen values, so configs built with the
+    same overrides of a section (none, mostly) share one instance of it. That saves building and
+    validating it again (a sweep builds thousands of configs) and lets the batched backends recognise a
+    section by identity (quadsim.driver). The key is each value's repr, which tells -0.0 from 0.0."""
+    key = (section, *sorted((name, repr(v)) for name, v in kw.items()))
+    obj = _SECTION_CACHE.get(key)
+    if obj is None:
+        obj = cls(**kw)
+        if len(_SECTION_CACHE) >= 4096:
+            _SECTION_CACHE.clear()
+        _SECTION_CACHE[key] = obj
+    return obj
 
 
 def _check_cross(cfg: Config) -> None:

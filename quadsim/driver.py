@@ -3,7 +3,7 @@
 A :class:`Driver` keeps ``nslots`` runs on a backend of :mod:`quadsim.loop` (the engine's
 :class:`quadsim.engine.BatchEngine` or the analytic :class:`quadsim.analytic_batch.AnalyticEngine`).
 Each period it calls :func:`quadsim.loop.advance`; when runs end,
-their records are made (:func:`quadsim.loop.finish`, :func:`quadsim.schema.record_from_state`) and their
+their records are made (:func:`quadsim.loop.finish_many`, :func:`quadsim.schema.records_from_states`) and their
 slots refilled with the next pending runs: a slot's backend state is reset to the start state and its P
 row (:func:`quadsim.kernel.pack`, with its seed) and S row (:func:`quadsim.kernel.initial_state`) are
 replaced. Slots with no run left are IDLE (the kernel and the physics skip them), so a long run never
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import operator
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
@@ -32,7 +33,7 @@ from quadsim.errors import check_stop
 from quadsim.layout import NCOL, PATH, P, S
 from quadsim.log import from_table
 from quadsim.params import SimParams
-from quadsim.schema import Status, error_record, record_from_state
+from quadsim.schema import Status, error_record, records_from_states
 
 OnResult = Callable[[int, dict[str, Any]], None]
 
@@ -135,23 +136,29 @@ class Driver:
     def collect(self, on_result: OnResult) -> list[int]:
         """Record the runs that ended; returns their (now free) slots."""
         ended = np.flatnonzero(self.runs.S[:, S.STATUS] > Status.RUNNING)
-        freed = []
-        for slot in ended.tolist():
+        if not ended.size:
+            return []
+        now = time.perf_counter()
+        status = self.runs.S[ended, S.STATUS]
+        ok = ended[status != Status.ERROR]
+        # the records of the runs that flew, built together (one conversion of their state rows)
+        final = loop.finish_many(self.phys, self.runs, ok)
+        steps = (final[:, S.NCTRL].astype(np.int64) * self.nsub[ok]).tolist()
+        walls = [now - self.job[slot][1] for slot in ok.tolist()]
+        recs = dict(zip(ok.tolist(), records_from_states(final, steps, walls), strict=True))
+        freed = ended.tolist()
+        for slot in freed:
             index, t0 = self.job[slot]
-            wall = time.perf_counter() - t0
-            if self.runs.S[slot, S.STATUS] == Status.ERROR:
-                rec = error_record(self.phys.errors.pop(slot, "simulation failed"), wall)
-            else:
-                s = loop.finish(self.phys, self.runs, slot)
-                rec = record_from_state(s, loop.sim_steps(s, self.nsub[slot]), wall)
-                if self.trajectories:
-                    n = min(int(s[S.NCTRL]) + 1, self._rows)
-                    rec["traj"] = from_table(self.runs.logbuf[slot, :n].copy())
+            rec = recs.get(slot)
+            if rec is None:
+                rec = error_record(self.phys.errors.pop(slot, "simulation failed"), now - t0)
+            elif self.trajectories:
+                n = min(int(self.runs.S[slot, S.NCTRL]) + 1, self._rows)
+                rec["traj"] = from_table(self.runs.logbuf[slot, :n].copy())
             on_result(index, rec)
             self.job[slot] = None
             self.runs.S[slot, S.STATUS] = Status.IDLE
             self.live -= 1
-            freed.append(slot)
         return freed
 
     def advance(self) -> int:
@@ -173,11 +180,14 @@ class Driver:
                     self.fill(freed, jobs, on_result)
 
 
-_PACK_CACHE: dict[Config, np.ndarray] = {}
+_PACK_CACHE: dict[tuple, np.ndarray] = {}
+_PACK_BY_ID: dict[tuple, tuple[tuple, np.ndarray]] = {}  # the same rows found by the sections' identity
 
 
 _OTHER_SECTIONS = tuple(f.name for f in dataclasses.fields(Config) if f.name != "sim")
 _SIM_FIELDS = tuple(f.name for f in dataclasses.fields(SimParams) if f.name != "seed")
+_get_sections = operator.attrgetter(*_OTHER_SECTIONS)  # a tuple of the sections, read in C
+_get_sim_fields = operator.attrgetter(*_SIM_FIELDS)
 
 
 def _pack_key(cfg: Config) -> tuple:
@@ -191,13 +201,26 @@ def _pack_key(cfg: Config) -> tuple:
 def _packed(cfg: Config) -> np.ndarray:
     """kernel.pack(cfg), cached on the whole config but its seed (:func:`_pack_key`; the seed's halves are
     written into the row per run: :meth:`Driver._prepare`). Every section is in the key, so a section added
-    to Config can never be served another config's row."""
-    key = _pack_key(cfg)
+    to Config can never be served another config's row.
+
+    Configs built by :func:`quadsim.config.build` share their section instances (the sections are frozen
+    values), so the row is first looked up by the sections' identity, which costs no hashing of their
+    fields: the entry holds the sections it was made for, so their ids cannot be reused while it exists."""
+    secs = _get_sections(cfg)
+    sim_key = _get_sim_fields(cfg.sim)
+    id_key = (*map(id, secs), sim_key)
+    hit = _PACK_BY_ID.get(id_key)
+    if hit is not None:
+        return hit[1]
+    key = (secs, sim_key)
     row = _PACK_CACHE.get(key)
     if row is None:
         if len(_PACK_CACHE) > 4096:
             _PACK_CACHE.clear()
         row = _PACK_CACHE[key] = kernel.pack(cfg)
+    if len(_PACK_BY_ID) > 4096:
+        _PACK_BY_ID.clear()
+    _PACK_BY_ID[id_key] = (secs, row)
     return row
 
 

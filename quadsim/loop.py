@@ -81,9 +81,18 @@ def finish(backend: Backend, runs: Runs, slot: int) -> np.ndarray:
     return s
 
 
+def finish_many(backend: Backend, runs: Runs, slots: np.ndarray) -> np.ndarray:
+    """:func:`finish` of several slots at once: their final S rows (k, NS), a copy."""
+    block = runs.S[slots]
+    for j, slot in enumerate(slots.tolist()):
+        if backend.warned(slot) and block[j, S.STATUS] in (Status.RUNNING, Status.TIMEOUT):
+            block[j, S.STATUS] = Status.DIVERGED
+    return block
+
+
 def sim_steps(s: np.ndarray, nsub: int) -> int:
     """Physics steps a run took: every decision that flew was followed by one period of nsub steps."""
     return int(s[S.NCTRL]) * int(nsub)
 
 
-__all__ = ["SINGLE_CHUNK", "Backend", "Runs", "advance", "finish", "run_to_end", "sim_steps"]
+__all__ = ["SINGLE_CHUNK", "Backend", "Runs", "advance", "finish", "finish_many", "run_to_end", "sim_steps"]

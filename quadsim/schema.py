@@ -109,25 +109,57 @@ HEADLINE = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j")
 EXPORT_METRICS = HEADLINE + tuple(n for n in METRIC_NAMES if n not in HEADLINE and n != "wall_s")
 
 
-_STATE_COLUMNS: list[tuple[str, int, bool]] | None = None  # (metric, S index, is int), built on first use
+_PLAN: tuple | None = None  # (status labels by code, [(key, S index, kind)] in RECORD_KEYS order), on first use
+_LABELS = {int(s): s.label for s in Status}
+
+
+def _plan() -> tuple:
+    global _PLAN
+    from quadsim.layout import S
+
+    if _PLAN is None:
+        by_name = {m.name: m for m in METRICS}
+        steps = []
+        for key in RECORD_KEYS[1:]:
+            m = by_name[key]
+            # kinds: 0 a float state field (None unless finite), 1 an int state field, 2 sat_fraction,
+            # 3 sim_steps, 4 wall_s
+            kind = {"sat_fraction": 2, "sim_steps": 3, "wall_s": 4}.get(key, 1 if m.kind is int else 0)
+            steps.append((key, getattr(S, m.state) if m.state is not None else -1, kind))
+        _PLAN = (S.STATUS, S.NSAT, S.NCTRL, tuple(steps))
+    return _PLAN
 
 
 def record_from_state(s: Any, sim_steps: int, wall_s: float) -> dict[str, Any]:
     """The record of one run (keys :data:`RECORD_KEYS`) from its final state row (quadsim.layout.S)."""
-    global _STATE_COLUMNS
-    from quadsim.layout import S
-
-    if _STATE_COLUMNS is None:
-        _STATE_COLUMNS = [(m.name, getattr(S, m.state), m.kind is int) for m in METRICS if m.state is not None]
     row = s.tolist() if hasattr(s, "tolist") else [float(v) for v in s]  # one conversion, not one per metric
-    rec: dict[str, Any] = {"status": Status(int(row[S.STATUS])).label}
-    for name, k, is_int in _STATE_COLUMNS:
-        v = float(row[k])
-        rec[name] = int(v) if is_int else (v if math.isfinite(v) else None)
-    rec["sat_fraction"] = float(row[S.NSAT]) / max(1.0, float(row[S.NCTRL]))
-    rec["sim_steps"] = int(sim_steps)
-    rec["wall_s"] = float(wall_s)
-    return {k: rec[k] for k in RECORD_KEYS}
+    return _record(row, sim_steps, wall_s, _plan())
+
+
+def records_from_states(rows: Any, sim_steps: Any, wall_s: Any) -> list[dict[str, Any]]:
+    """:func:`record_from_state` of each row of a (k, NS) block of final state rows, with its sim_steps and
+    wall_s (sequences of k): the same records, for a batch's runs that ended together."""
+    plan = _plan()
+    return [_record(row, n, w, plan) for row, n, w in zip(rows.tolist(), sim_steps, wall_s, strict=True)]
+
+
+def _record(row: list, sim_steps: int, wall_s: float, plan: tuple) -> dict[str, Any]:
+    i_status, i_nsat, i_nctrl, steps = plan
+    rec: dict[str, Any] = {"status": _LABELS[int(row[i_status])]}
+    isfinite = math.isfinite
+    for name, k, kind in steps:
+        if kind == 0:
+            v = float(row[k])
+            rec[name] = v if isfinite(v) else None
+        elif kind == 1:
+            rec[name] = int(float(row[k]))
+        elif kind == 2:
+            rec[name] = float(row[i_nsat]) / max(1.0, float(row[i_nctrl]))
+        elif kind == 3:
+            rec[name] = int(sim_steps)
+        else:
+            rec[name] = float(wall_s)
+    return rec
 
 
 def error_record(message: str, wall_s: float = 0.0) -> dict[str, Any]:
@@ -138,4 +170,5 @@ def error_record(message: str, wall_s: float = 0.0) -> dict[str, Any]:
 
 
 __all__ = ["EXPORT_METRICS", "HEADLINE", "INT_METRICS", "METRICS", "METRIC_NAMES", "Metric", "RECORD_KEYS",
-           "RESULT_STATUSES", "ST", "TOUCHDOWN_STATUSES", "Status", "error_record", "record_from_state"]
+           "RESULT_STATUSES", "ST", "TOUCHDOWN_STATUSES", "Status", "error_record", "record_from_state",
+           "records_from_states"]

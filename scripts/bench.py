@@ -236,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
 
     n_a, t_a = 16384, (0.3 if q else 2.0)
     closed_loop("analytic", 256, 0.05)
-    ana = [closed_loop("analytic", n_a, t_a) for _ in range(1 if q else 2)]
+    ana = [closed_loop("analytic", n_a, t_a) for _ in range(1 if q else 3)]  # the median of three
     kern = analytic_kernel(n_a, 40)
     log(f"analytic {statistics.median(a for a, _ in ana):.0f}/s, its kernel alone {kern:.0f}/s")
 
