@@ -29,12 +29,13 @@ from quadsim.params import DisturbanceParams
 
 
 @njit(cache=True, inline="always")
-def _three(seed, stream, sample, dist_code: float, amp: float) -> tuple[float, float, float]:  # noqa: ANN001
+def _three(x0, x1, x2, x3, dist_code: float, amp: float) -> tuple[float, float, float]:  # noqa: ANN001
+    """x, y, z of a sample from the four words of its block."""
     if dist_code == DIST.normal:
-        z0, z1, z2, _ = rng.normal4_s(seed, stream, sample)
+        z0, z1, z2, _ = rng.normal4_words_s(x0, x1, x2, x3)
         return (amp * max(-1.0, min(1.0, z0 / 3.0)), amp * max(-1.0, min(1.0, z1 / 3.0)),
                 amp * max(-1.0, min(1.0, z2 / 3.0)))
-    u0, u1, u2, _ = rng.uniform4_s(seed, stream, sample)
+    u0, u1, u2, _ = rng.uniform4_words_s(x0, x1, x2, x3)
     if dist_code == DIST.bang:
         return (-amp if u0 < 0.5 else amp), (-amp if u1 < 0.5 else amp), (-amp if u2 < 0.5 else amp)
     return -amp + 2.0 * amp * u0, -amp + 2.0 * amp * u1, -amp + 2.0 * amp * u2
@@ -44,9 +45,10 @@ def _three(seed, stream, sample, dist_code: float, amp: float) -> tuple[float, f
 def sample_s(seed, sample, dist_code: float, force_max: float, torque_max: float  # noqa: ANN001
              ) -> tuple[float, float, float, float, float, float]:
     """Sample ``sample`` of the run keyed by ``seed`` (uint64): (f_x, f_y, f_z) N world, (t_x, t_y, t_z)
-    N m body."""
-    fx, fy, fz = _three(seed, rng.STREAM_FORCE, sample, dist_code, force_max)
-    tx, ty, tz = _three(seed, rng.STREAM_TORQUE, sample, dist_code, torque_max)
+    N m body. (Block ``sample`` of the force and the torque streams, computed together.)"""
+    a0, a1, a2, a3, b0, b1, b2, b3 = rng.block_pair_s(seed, rng.STREAM_FORCE, rng.STREAM_TORQUE, sample)
+    fx, fy, fz = _three(a0, a1, a2, a3, dist_code, force_max)
+    tx, ty, tz = _three(b0, b1, b2, b3, dist_code, torque_max)
     return fx, fy, fz, tx, ty, tz
 
 

@@ -408,7 +408,9 @@ def _environment(p, k, i, xt, yt, zt, yawt, qw, qx, qy, qz, wind_w, mocap_pos, m
     fx = fy = fz = twx = twy = twz = 0.0
     if p[P.DISTON] == 1.0:
         seed = disturbance.seed_from_halves_s(p[P.SEEDHI], p[P.SEEDLO])
-        fx, fy, fz, tbx, tby, tbz = disturbance.sample_s(seed, k // int(p[P.HOLD]), p[P.DIST], p[P.FMAX], p[P.QMAX])
+        hold = int(p[P.HOLD])
+        sample = k if hold == 1 else k // hold  # (no integer division in the usual case, a sample a step)
+        fx, fy, fz, tbx, tby, tbz = disturbance.sample_s(seed, sample, p[P.DIST], p[P.FMAX], p[P.QMAX])
         twx, twy, twz = frames.rotate_s(qw, qx, qy, qz, tbx, tby, tbz)
     wx, wy, wz = wind_w
     if wx != 0.0 or wy != 0.0 or wz != 0.0:

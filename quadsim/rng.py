@@ -19,7 +19,9 @@ and between rounds the key is bumped by the Weyl constants (0x9E3779B97F4A7C15, 
 mod 2^64. numba has no 128-bit integer type: the compiled path forms the 64 x 64 -> 128-bit product
 with an LLVM ``i128`` multiply (an intrinsic, one ``mul`` instruction on x86-64), the pure-Python
 path with Python ints; :func:`mulhilo_halves_s` is the portable 32-bit-halves form, kept as a
-cross-check.
+cross-check. :func:`block_pair_s` gives the blocks of two streams at one counter with their rounds
+interleaved (the same words as two :func:`block_s` calls; the disturbance's force and torque, 2.5 % of
+the analytic backend's step).
 
 Key layout (ours)
 -----------------
@@ -142,6 +144,33 @@ def philox4x64_s(c0, c1, c2, c3, k0, k1):
 
 
 @njit(cache=True, inline="always")
+def philox4x64_pair_s(c0, k0, k1a, k1b):
+    """:func:`philox4x64_s` of counter (c0, 0, 0, 0) under the keys (k0, k1a) and (k0, k1b): the same eight
+    words, the two blocks' rounds interleaved so that their chains of multiplies overlap."""
+    a0, a1, a2, a3 = c0, _ZERO, _ZERO, _ZERO
+    b0, b1, b2, b3 = c0, _ZERO, _ZERO, _ZERO
+    for r in range(10):
+        if r > 0:
+            k0 = (k0 + _W0) & _MASK64
+            k1a = (k1a + _W1) & _MASK64
+            k1b = (k1b + _W1) & _MASK64
+        hi0, lo0 = _mulhilo_s(_M0, a0)
+        hi1, lo1 = _mulhilo_s(_M1, a2)
+        gi0, go0 = _mulhilo_s(_M0, b0)
+        gi1, go1 = _mulhilo_s(_M1, b2)
+        a0, a1, a2, a3 = hi1 ^ a1 ^ k0, lo1, hi0 ^ a3 ^ k1a, lo0
+        b0, b1, b2, b3 = gi1 ^ b1 ^ k0, go1, gi0 ^ b3 ^ k1b, go0
+    return a0, a1, a2, a3, b0, b1, b2, b3
+
+
+@njit(cache=True, inline="always")
+def block_pair_s(seed, stream_a, stream_b, block):
+    """Block ``block`` of two streams under ``seed``: :func:`block_s` (seed, stream_a, block) and
+    (seed, stream_b, block), eight words, computed together."""
+    return philox4x64_pair_s(_U(block), _U(seed), _U(stream_a), _U(stream_b))
+
+
+@njit(cache=True, inline="always")
 def block_s(seed, stream, block):
     """The four 64-bit words of block ``block`` of ``stream`` under ``seed`` (key and counter layout above).
 
@@ -184,9 +213,21 @@ def _box_muller_s(u1: float, u2: float) -> tuple[float, float]:
 @njit(cache=True, inline="always")
 def normal4_s(seed, stream, block) -> tuple[float, float, float, float]:
     """Four standard normals from block ``block``: Box-Muller on words (0, 1) and (2, 3)."""
-    u0, u1, u2, u3 = uniform4_s(seed, stream, block)
-    z0, z1 = _box_muller_s(u0, u1)
-    z2, z3 = _box_muller_s(u2, u3)
+    x0, x1, x2, x3 = block_s(seed, stream, block)
+    return normal4_words_s(x0, x1, x2, x3)
+
+
+@njit(cache=True, inline="always")
+def uniform4_words_s(x0, x1, x2, x3) -> tuple[float, float, float, float]:
+    """The four uniforms of :func:`uniform4_s` from a block's words."""
+    return _to_unit_s(x0), _to_unit_s(x1), _to_unit_s(x2), _to_unit_s(x3)
+
+
+@njit(cache=True, inline="always")
+def normal4_words_s(x0, x1, x2, x3) -> tuple[float, float, float, float]:
+    """The four normals of :func:`normal4_s` from a block's words."""
+    z0, z1 = _box_muller_s(_to_unit_s(x0), _to_unit_s(x1))
+    z2, z3 = _box_muller_s(_to_unit_s(x2), _to_unit_s(x3))
     return z0, z1, z2, z3
 
 

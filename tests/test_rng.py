@@ -51,6 +51,15 @@ def test_scalar_sequence_is_numpy_philox_random(seed, stream) -> None:
     np.testing.assert_array_equal(np.array(qrng.uniform4_s(seed, stream, 250)), expected[1000:1004])
 
 
+@pytest.mark.parametrize(("seed", "sa", "sb"), [(0, 0, 1), (2**63 - 1, 1, 0), (123456789, 2, 7), (5, 3, 3)])
+def test_block_pair_is_two_numpy_blocks(seed, sa, sb, rng: np.random.Generator) -> None:
+    """block_pair_s (the two interleaved blocks the disturbance draws) gives numpy's blocks of both keys."""
+    for block in [0, 1, 2**32, 2**63 - 1] + [int(v) for v in rng.integers(0, 2**63, 6)]:
+        words = [int(w) for w in qrng.block_pair_s(seed, sa, sb, block)]
+        assert words[:4] == _numpy_block(block, (seed, sa)), hex(block)
+        assert words[4:] == _numpy_block(block, (seed, sb)), hex(block)
+
+
 def test_mulhilo_halves_is_the_exact_product(rng: np.random.Generator) -> None:
     vals = [0, 1, 2**32 - 1, 2**32, 2**63, M64] + [int(v) for v in rng.integers(0, 2**64, 200, dtype=np.uint64)]
     for a in vals[:40]:
@@ -114,7 +123,8 @@ _PROBE = [(0, 0, 0), (1, 0, 3), (2**63 - 1, 2, 12345), (987654321, 1, 2**40 + 7)
 def _probe_values() -> dict:
     return {"u": [float(qrng.uniform01_s(s, st, i)).hex() for s, st, i in _PROBE],
             "z": [float(qrng.normal_s(s, st, i)).hex() for s, st, i in _PROBE],
-            "raw": [[str(int(w)) for w in qrng.block_s(s, st, i)] for s, st, i in _PROBE]}
+            "raw": [[str(int(w)) for w in qrng.block_s(s, st, i)] for s, st, i in _PROBE],
+            "pair": [[str(int(w)) for w in qrng.block_pair_s(s, st, st + 1, i)] for s, st, i in _PROBE]}
 
 
 def test_pure_python_path_gives_the_same_numbers() -> None:
@@ -127,6 +137,7 @@ def test_pure_python_path_gives_the_same_numbers() -> None:
     py = json.loads(out.stdout)
     jit = _probe_values()
     assert py["raw"] == jit["raw"]
+    assert py["pair"] == jit["pair"]
     assert py["u"] == jit["u"]
     # Box-Muller's log/sqrt/cos/sin: Python's math calls libm, numba's LLVM intrinsics lower to the
     # same libm calls on this platform, so the floats agree exactly; a 1-ulp difference on another
