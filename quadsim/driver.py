@@ -190,18 +190,10 @@ _get_sections = operator.attrgetter(*_OTHER_SECTIONS)  # a tuple of the sections
 _get_sim_fields = operator.attrgetter(*_SIM_FIELDS)
 
 
-def _pack_key(cfg: Config) -> tuple:
-    """The whole config but its seed, as a key: every section, and every field of ``sim`` but ``seed``
-    (read by name, not rebuilt with dataclasses.replace, which validates the sections again: about 30 us
-    a run, a tenth of a batch's loading)."""
-    sim = cfg.sim
-    return (tuple(getattr(cfg, name) for name in _OTHER_SECTIONS), tuple(getattr(sim, name) for name in _SIM_FIELDS))
-
-
 def _packed(cfg: Config) -> np.ndarray:
-    """kernel.pack(cfg), cached on the whole config but its seed (:func:`_pack_key`; the seed's halves are
-    written into the row per run: :meth:`Driver._prepare`). Every section is in the key, so a section added
-    to Config can never be served another config's row.
+    """kernel.pack(cfg), cached on the whole config but its seed: every section, and every field of ``sim``
+    but ``seed`` (the seed's halves are written into the row per run: :meth:`Driver._prepare`). Every
+    section is in the key, so a section added to Config can never be served another config's row.
 
     Configs built by :func:`quadsim.config.build` share their section instances (the sections are frozen
     values), so the row is first looked up by the sections' identity, which costs no hashing of their
