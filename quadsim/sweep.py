@@ -615,7 +615,13 @@ def _run_dask(todo: list[Run], committer: _Committer, backend: str, batch: int, 
     except BaseException as e:
         if not isinstance(e, Exception):
             # SIGINT/SIGTERM: the LocalCluster's workers are killed, not drained (a graceful close
-            # takes one to three seconds; the committer already has what finished)
+            # takes one to three seconds; the committer already has what finished). Their nannies are
+            # told first that the cluster is closing: a nanny restarts a worker that dies while it is
+            # running, and a worker spawned as the sweep exits prints a traceback (it cannot unpickle
+            # the semaphores of a parent that is gone) under the one line the user should see.
+            for nanny in list(getattr(cluster, "workers", {}).values()) if cluster is not None else []:
+                with contextlib.suppress(Exception):
+                    nanny.close_gracefully()
             for pid in pids.values():
                 with contextlib.suppress(OSError):
                     os.kill(pid, signal.SIGKILL)
