@@ -75,14 +75,12 @@ def run_to_end(backend: Backend, runs: Runs, chunk: int = SINGLE_CHUNK) -> None:
 
 def finish(backend: Backend, runs: Runs, slot: int) -> np.ndarray:
     """The final S row of the run in ``slot``, with the warning rule applied (a copy)."""
-    s = runs.S[slot].copy()
-    if backend.warned(slot) and s[S.STATUS] in (Status.RUNNING, Status.TIMEOUT):
-        s[S.STATUS] = Status.DIVERGED
-    return s
+    return finish_many(backend, runs, np.array([slot], dtype=np.int64))[0]
 
 
 def finish_many(backend: Backend, runs: Runs, slots: np.ndarray) -> np.ndarray:
-    """:func:`finish` of several slots at once: their final S rows (k, NS), a copy."""
+    """The final S rows (k, NS) of the runs in ``slots``, a copy, with the warning rule applied: a run
+    that MuJoCo warned about and that was still running or timed out is ``diverged``."""
     block = runs.S[slots]
     for j, slot in enumerate(slots.tolist()):
         if backend.warned(slot) and block[j, S.STATUS] in (Status.RUNNING, Status.TIMEOUT):

@@ -109,7 +109,7 @@ HEADLINE = ("t_final_s", "min_miss_m", "max_speed_mps", "energy_j")
 EXPORT_METRICS = HEADLINE + tuple(n for n in METRIC_NAMES if n not in HEADLINE and n != "wall_s")
 
 
-_PLAN: tuple | None = None  # (status labels by code, [(key, S index, kind)] in RECORD_KEYS order), on first use
+_PLAN: tuple | None = None  # (S indices of status, NSAT, NCTRL; [(key, S index, kind)] in RECORD_KEYS order)
 _LABELS = {int(s): s.label for s in Status}
 
 
