@@ -61,6 +61,49 @@ def attitude_from_thrust_s(ux: float, uy: float, uz: float, psi_d: float, tilt_m
 
 
 @njit(cache=True, inline="always")
+def desired_quat_from_thrust_s(ux: float, uy: float, uz: float, psi_d: float, s_tilt: float, c_tilt: float
+                               ) -> tuple[float, float, float, float, float, bool]:
+    """The desired attitude of :func:`attitude_from_thrust_s` and :func:`tilt_limit_s` as the unit quaternion
+    of :func:`quadsim.frames.quat_from_euler321_s` (phi_d, theta_d, 0), without trigonometric calls:
+    (w, x, y, z, |u_p|, whether the tilt limit acted).
+
+    The same function, rounded differently (a few ulp): s(phi_d) = a2 / |u|, c(phi_d) = |(a1, u_z)| / |u| >= 0,
+    (s, c)(theta_d) = (a1, u_z) / |(a1, u_z)|; the limit compares s(phi_d) and c(theta_d) with those of the
+    tilt (s_tilt, c_tilt; phi_d is within +-90 deg, so it is limited only when the tilt is below 90 deg)
+    and puts its sine and cosine in place; the half angles by c(a/2) = sqrt((1 + c(a)) / 2),
+    s(a/2) = s(a) / (2 c(a/2)) (for theta_d past +-90 deg, s(a/2) = sqrt((1 - c(a)) / 2) first, the
+    well-conditioned one). The exact attitude model flies this where nothing else reads the angles.
+    """
+    n = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if n < 1e-12:
+        return 1.0, 0.0, 0.0, 0.0, 0.0, False
+    c, s = (1.0, 0.0) if psi_d == 0.0 else (math.cos(psi_d), math.sin(psi_d))
+    a1 = c * ux + s * uy  # s(theta) c(phi) u_F
+    a2 = s * ux - c * uy  # s(phi) u_F
+    h = math.sqrt(a1 * a1 + uz * uz)
+    sph = max(-1.0, min(1.0, a2 / n))
+    cph = min(1.0, h / n)
+    if h > 0.0:
+        sth, cth = a1 / h, uz / h
+    else:  # atan2(+-0, +-0): 0 or +-pi
+        sth, cth = a1, math.copysign(1.0, uz)
+    saturated = False
+    if c_tilt > 0.0 and abs(sph) > s_tilt:
+        sph, cph, saturated = math.copysign(s_tilt, sph), c_tilt, True
+    if cth < c_tilt:
+        sth, cth, saturated = math.copysign(s_tilt, sth), c_tilt, True
+    cr = math.sqrt(0.5 * (1.0 + cph))
+    sr = sph / (2.0 * cr)
+    if cth >= 0.0:
+        cp = math.sqrt(0.5 * (1.0 + cth))
+        sp = sth / (2.0 * cp)
+    else:
+        sp = math.copysign(math.sqrt(0.5 * (1.0 - cth)), sth)
+        cp = sth / (2.0 * sp)
+    return cr * cp, sr * cp, cr * sp, -sr * sp, n, saturated
+
+
+@njit(cache=True, inline="always")
 def wrap_s(a: float) -> float:
     """Angle wrapped to (-pi, pi]."""
     return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))

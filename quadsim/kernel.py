@@ -67,7 +67,7 @@ NS = len(S)
 NI = len(I)
 
 
-DERIVED = ("KXM", "KYM", "KZM", "KSPD")  # P fields computed from the others at the end of pack
+DERIVED = ("KXM", "KYM", "KZM", "KSPD", "STILT", "CTILT")  # P fields computed from the others at the end of pack
 
 
 def pack(cfg: Config) -> np.ndarray:
@@ -113,6 +113,7 @@ def pack(cfg: Config) -> np.ndarray:
     # per-run quotients the stages would otherwise divide out every step (the same IEEE divisions)
     p[P.KXM], p[P.KYM], p[P.KZM] = p[P.KX] / p[P.M], p[P.KY] / p[P.M], p[P.KZ] / p[P.M]
     p[P.KSPD] = p[P.KSP] / p[P.KSD]  # Eq. 46's rate command (quadsim.control.rate_command_s): K_sp / K_sd e + ff
+    p[P.STILT], p[P.CTILT] = math.sin(p[P.TILT]), math.cos(p[P.TILT])  # the tilt limit without trig calls
     return p
 
 
@@ -243,8 +244,11 @@ def _guidance(p, s, t, rx, ry, rz, miss, vx, vy, vz, speed, phi, theta, psi,  # 
 
 
 @njit(cache=True, inline="always")
-def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt, kpp, kpi):  # noqa: ANN001
-    """Eqs. 39-42 and 17-22 with the PI gains kpp, kpi: (phi_d, theta_d, psi_d, thrust N, tilt limit acted)."""
+def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt, kpp, kpi, direct):  # noqa: ANN001
+    """Eqs. 39-42 and 17-22 with the PI gains kpp, kpi: (phi_d, theta_d, psi_d, thrust N, tilt limit acted,
+    the desired quaternion). ``direct``: the quaternion straight from the thrust vector
+    (:func:`quadsim.control.desired_quat_from_thrust_s`) and the angles NaN, for the exact model where no
+    stage reads them; else the angles, and the quaternion NaN."""
     ffx = ffy = ffz = 0.0
     if p[P.FF] != FF.none and not first:
         ffx = (vcx - s[S.VCPX]) / dt
@@ -254,10 +258,16 @@ def _velocity_loop(p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt, k
     upx, upy, upz = ctl.velocity_pi_s(vx, vy, vz, vcx, vcy, vcz, s[S.INTX], s[S.INTY], s[S.INTZ], ffx, ffy, ffz,
                                       kpp, kpi, p[P.KXM], p[P.KYM], p[P.KZM], p[P.G] * p[P.GFF])
     psi_inv = psi if p[P.INVYAW] == INVYAW.actual else 0.0  # the yaw of Eqs. 20-21's inversion; psi_d = 0
-    phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, psi_inv, 10.0)
-    phi_d, theta_d, saturated = ctl.tilt_limit_s(phi_d, theta_d, p[P.TILT])
+    if direct:
+        dw, dx, dy, dz, unorm, saturated = ctl.desired_quat_from_thrust_s(upx, upy, upz, psi_inv, p[P.STILT],
+                                                                          p[P.CTILT])
+        phi_d = theta_d = math.nan
+    else:
+        phi_d, theta_d, unorm = ctl.attitude_from_thrust_s(upx, upy, upz, psi_inv, 10.0)
+        phi_d, theta_d, saturated = ctl.tilt_limit_s(phi_d, theta_d, p[P.TILT])
+        dw = dx = dy = dz = math.nan
     u_f = ctl.collective_s(p[P.THRUST], unorm, upz, cphi, cth)
-    return phi_d, theta_d, 0.0, m * u_f, saturated
+    return phi_d, theta_d, 0.0, m * u_f, saturated, (dw, dx, dy, dz)
 
 
 @njit(cache=True, inline="always")
@@ -278,8 +288,9 @@ def _attitude_ff(p, s, phi_d, theta_d, psi_d, first, dt):  # noqa: ANN001
 
 
 @njit(cache=True, inline="always")
-def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, first, dt):  # noqa: ANN001
-    """Eqs. 43-46: (tau_x, tau_y, tau_z N m, rate limit acted, dphi_d, dth_d, dpsi_d).
+def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, dq, direct, first, dt):  # noqa: ANN001
+    """Eqs. 43-46: (tau_x, tau_y, tau_z N m, rate limit acted, dphi_d, dth_d, dpsi_d); the desired attitude
+    is the quaternion dq where ``direct`` (:func:`_velocity_loop`), else the angles.
 
     ``exact`` (our default): the error is the quaternion error of :func:`quadsim.control.attitude_error_s`
     in body axes and the PD of Eq. 46 acts on body rates, so nothing is singular; ``euler``: Euler-angle
@@ -297,7 +308,7 @@ def _attitude_loop(p, s, om, quat, euler, sc, rates, phi_d, theta_d, psi_d, firs
     limit_on = p[P.LIMITS] == LIMITS.command
     h = jv * (p[P.SP1] * om[0] + p[P.SP2] * om[1] + p[P.SP3] * om[2] + p[P.SP4] * om[3])
     if p[P.ATT] == ATT.exact:
-        dw, dx, dy, dz = frames.quat_from_euler321_s(phi_d, theta_d, psi_d)
+        dw, dx, dy, dz = dq if direct else frames.quat_from_euler321_s(phi_d, theta_d, psi_d)
         ex, ey, ez = ctl.attitude_error_s(qw, qx, qy, qz, dw, dx, dy, dz)
         fx = fy = fz = 0.0
         gx = gy = gz = 0.0
@@ -528,15 +539,18 @@ def control_step_table(P_, S_, qpos, qvel, ctrl, mocap_pos, mocap_quat, xfrc, I_
                     vcx, vcy, vcz, ix, iy, iz = _guidance(p, s, t, rx, ry, grz, gmiss, vx, vy, vz, speed, phi, theta,
                                                           psi, xt, yt, zt, vtx, vty, vtz, dt)
                 near = land and phase != PHASE.approach  # match and descend: the touchdown's own PI gains
-                phi_d, theta_d, psi_d, thrust, tilted = _velocity_loop(
+                # the exact model's desired quaternion without the angles, unless a stage reads them (the
+                # feed-forward's differences, a touchdown's flare)
+                direct = p[P.ATT] == ATT.exact and p[P.FF] != FF.difference and not land
+                phi_d, theta_d, psi_d, thrust, tilted, dq = _velocity_loop(
                     p, s, vx, vy, vz, vcx, vcy, vcz, psi, cphi, cth, first, dt, p[P.TDKPP] if near else p[P.KPP],
-                    p[P.TDKPI] if near else p[P.KPI])
+                    p[P.TDKPI] if near else p[P.KPI], direct)
                 if tcap < math.inf:  # a touchdown's flare: level off
                     phi_d, theta_d, capped = touchdown.cap_tilt_s(phi_d, theta_d, tcap)
                     tilted = tilted or capped
                 tx, ty, tz, rate_limited, dphi_d, dth_d, dpsi_d = _attitude_loop(
                     p, s, om, (qw, qx, qy, qz), (phi, theta, psi), (sphi, cphi, sth, cth), (wp, wq, wr), phi_d,
-                    theta_d, psi_d, first, dt)
+                    theta_d, psi_d, dq, direct, first, dt)
                 # Eq. 40's integral, advanced after u_p was formed, with the anti-windup rule
                 s[S.INTX], s[S.INTY], s[S.INTZ] = ctl.integrate_s(
                     s[S.INTX], s[S.INTY], s[S.INTZ], vcx - vx, vcy - vy, vcz - vz, dt,

@@ -88,6 +88,7 @@ P_NAMES = VEHICLE_NAMES + (
     "TDKPP", "TDKPI",  # the velocity loop's PI gains in the match and descend phases
     "TDLVL", "TDCAP",  # the flare: below this gear height (m) the commanded tilt is capped (rad)
     "KXM", "KYM", "KZM", "KSPD",  # K_x / m, K_y / m, K_z / m and K_sp / K_sd, per run (kernel.pack)
+    "STILT", "CTILT",  # sin and cos of TILT (control.desired_quat_from_thrust_s's limit test)
     "PL",  # first entry of the platform vector (quadsim.scenario.PL, PL_SIZE entries)
 )
 P = layout("P", P_NAMES)

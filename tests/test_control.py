@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from quadsim import control, frames
 from quadsim.params import LoopGains
@@ -49,6 +50,55 @@ def test_attitude_from_thrust_round_trip(rng: np.random.Generator) -> None:
         u = uf * frames.quat_wxyz_to_rotmat(frames.quat_from_euler321([phi, theta, 0.0]))[:, 2]
         out = control.attitude_from_thrust_s(*u, 0.0, 1.5)
         np.testing.assert_allclose(out, (phi, theta, uf), rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("tilt_deg", [30.0, 80.0, 90.0, 135.0, 180.0])
+def test_desired_quaternion_without_trig_is_the_angles_quaternion(rng: np.random.Generator, tilt_deg: float) -> None:
+    # control.desired_quat_from_thrust_s against the angle path it replaces in the exact model:
+    # quat_from_euler321(tilt_limit(attitude_from_thrust(u))), over thrust vectors in every direction
+    # (pointing down too), with psi = 0 and the actual yaw of control.inverse_yaw, to a few ulp.
+    tilt = math.radians(tilt_deg)
+    dirs = rng.normal(size=(3000, 3))
+    dirs[:100, 0] = 0.0  # a1 = 0: theta_d = 0 or pi
+    dirs[100:200, 1] = 0.0  # phi_d = 0
+    dirs[200:300, :2] = 0.0  # straight up or down
+    acted = 0
+    for k, d in enumerate(dirs):
+        u = rng.uniform(0.1, 40.0) * d
+        psi = 0.0 if k % 2 else rng.uniform(-math.pi, math.pi)
+        phi, theta, n = control.attitude_from_thrust_s(*u, psi, 10.0)
+        phi, theta, sat = control.tilt_limit_s(phi, theta, tilt)
+        want = frames.quat_from_euler321_s(phi, theta, 0.0)
+        got = control.desired_quat_from_thrust_s(*u, psi, math.sin(tilt), math.cos(tilt))
+        np.testing.assert_allclose(got[:4], want, rtol=0, atol=4e-16 * 8)
+        np.testing.assert_allclose(got[4], n, rtol=1e-15)
+        assert got[5] == sat, (u, psi, phi, theta)
+        acted += sat
+    assert (acted > 0) == (tilt_deg < 180.0)
+    assert control.desired_quat_from_thrust_s(0.0, 0.0, 0.0, 0.0, 1.0, 0.0) == (1.0, 0.0, 0.0, 0.0, 0.0, False)
+
+
+def test_kernel_direct_desired_attitude_gives_the_angle_paths_torque(rng: np.random.Generator) -> None:
+    # the exact model's direct path (quadsim.kernel._velocity_loop with direct) and the angle path give
+    # the same thrust, tilt flag and torque to rounding, for random states and commands, tilt limit acting or not
+    from quadsim import config, kernel
+
+    p = kernel.pack(config.build({"control.tilt_max_deg": 35.0}))
+    for _ in range(300):
+        s = kernel.initial_state(1)[0]
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        phi, theta, psi, sph, cph, sth, cth = frames.euler321_sc_from_quat_s(*q)
+        v, vc, rates = rng.normal(0, 5, 3), rng.normal(0, 8, 3), tuple(rng.normal(0, 2, 3))
+        out = []
+        for direct in (False, True):
+            phi_d, theta_d, psi_d, thrust, tilted, dq = kernel._velocity_loop(
+                p, s, *v, *vc, psi, cph, cth, True, p[kernel.P.DT], p[kernel.P.KPP], p[kernel.P.KPI], direct)
+            tq = kernel._attitude_loop(p, s, np.zeros(4), tuple(q), (phi, theta, psi), (sph, cph, sth, cth), rates,
+                                       phi_d, theta_d, psi_d, dq, direct, True, p[kernel.P.DT])
+            out.append((thrust, tilted, np.array(tq[:3])))
+        assert out[0][0] == out[1][0] and out[0][1] == out[1][1]
+        np.testing.assert_allclose(out[1][2], out[0][2], rtol=1e-12, atol=1e-12 * np.abs(out[0][2]).max())
 
 
 def _euler_traj(t: float) -> np.ndarray:
@@ -147,7 +197,7 @@ def _attitude_torque(model: str, quat, rates) -> np.ndarray:
     q = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
     phi, theta, psi, sph, cph, sth, cth = frames.euler321_sc_from_quat_s(*q)
     out = kernel._attitude_loop(p, s, np.zeros(4), tuple(q), (phi, theta, psi), (sph, cph, sth, cth), tuple(rates),
-                                0.0, 0.0, 0.0, False, p[P.DT])
+                                0.0, 0.0, 0.0, (math.nan,) * 4, False, False, p[P.DT])
     return np.array(out[:3])
 
 

@@ -30,10 +30,14 @@ def test_table2_json_rows(preset: str) -> None:
 
 
 def test_coherent_captures_every_configuration() -> None:
-    from quadsim.table2 import run_table2
+    # One seed is an anecdote: BPG at 30 km/h captures in 72-79 % of seeds (docs/seeds-report.md), so the
+    # claim is over seeds 0..31 on the analytic backend: LHG captures on every seed, BPG on at least half.
+    from quadsim.table2 import run_table2_seeds
 
-    rows, _ = run_table2("coherent")
-    assert all(r["status"] == "captured" for r in rows)
+    rows, per = run_table2_seeds("coherent", 32, "analytic")
+    for row, recs in zip(rows, per, strict=True):
+        captured = sum(r["status"] == "captured" for r in recs)
+        assert captured >= (32 if row["law"] == "LHG" else 16), (row["law"], row["speed_kmh"], captured)
 
 
 # --- Table 2 over seeds -----------------------------------------------------------------------------
