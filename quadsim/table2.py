@@ -104,6 +104,7 @@ def format_compare(out: dict[str, Any]) -> str:
                  f"{by[(p, conf)]['status']} / {f(by[(p, conf)]['sat_fraction'])}" for p in presets]
         lines.append(f"| {conf} | {r0['law']} | {r0['speed_kmh']} | {r0['paper_t_final_s']:.2f} / "
                      f"{r0['paper_max_speed_mps']:.1f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 # --- Table 2 over seeds (quadsim table2 --seeds N) -------------------------------------------------

@@ -29,6 +29,18 @@ def test_table2_json_rows(preset: str) -> None:
             assert row["min_miss_m"] < 0.1
 
 
+def test_table2_compare_prints_one_table() -> None:
+    # `quadsim table2 --compare A,B` (README, docs/physical.md): one markdown table, a column per preset
+    r = subprocess.run([sys.executable, "-m", "quadsim.cli", "table2", "--compare", "coherent,x500",
+                        "--set", "sim.t_max_s=0.5"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = [ln for ln in r.stdout.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert [ln.split(" | ")[1] for ln in rows] == ["BPG", "LHG"] * 3
+    assert all(ln.count(" / ") == 1 + 3 * 2 for ln in rows)  # paper t_F / v_max, then 4 fields per preset
+    assert "coherent: t_F s" in r.stdout and "x500: t_F s" in r.stdout
+
+
 def test_coherent_captures_every_configuration() -> None:
     # One seed is an anecdote: BPG at 30 km/h captures in 72-79 % of seeds (docs/seeds-report.md), so the
     # claim is over seeds 0..31 on the analytic backend: LHG captures on every seed, BPG on at least half.
