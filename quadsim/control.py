@@ -44,15 +44,21 @@ def velocity_pi_s(vx: float, vy: float, vz: float, cx: float, cy: float, cz: flo
 
 
 @njit(cache=True, inline="always")
+def _thrust_in_yaw_frame_s(ux: float, uy: float, psi_d: float) -> tuple[float, float]:
+    """(a1, a2) of Eqs. 20-21: the thrust vector's horizontal part in the frame of yaw psi_d,
+    a1 = s(theta) c(phi) u_F, a2 = s(phi) u_F."""
+    c, s = (1.0, 0.0) if psi_d == 0.0 else (math.cos(psi_d), math.sin(psi_d))
+    return c * ux + s * uy, s * ux - c * uy
+
+
+@njit(cache=True, inline="always")
 def attitude_from_thrust_s(ux: float, uy: float, uz: float, psi_d: float, tilt_max: float
                            ) -> tuple[float, float, float]:
     """Desired (phi_d, theta_d) and |u_p| from the thrust vector (Eqs. 17-22 inverted, psi = psi_d)."""
     n = math.sqrt(ux * ux + uy * uy + uz * uz)
     if n < 1e-12:
         return 0.0, 0.0, 0.0
-    c, s = (1.0, 0.0) if psi_d == 0.0 else (math.cos(psi_d), math.sin(psi_d))
-    a1 = c * ux + s * uy  # s(theta) c(phi) u_F
-    a2 = s * ux - c * uy  # s(phi) u_F
+    a1, a2 = _thrust_in_yaw_frame_s(ux, uy, psi_d)
     phi = math.asin(max(-1.0, min(1.0, a2 / n)))
     theta = math.atan2(a1, uz)
     phi = max(-tilt_max, min(tilt_max, phi))
@@ -77,9 +83,7 @@ def desired_quat_from_thrust_s(ux: float, uy: float, uz: float, psi_d: float, s_
     n = math.sqrt(ux * ux + uy * uy + uz * uz)
     if n < 1e-12:
         return 1.0, 0.0, 0.0, 0.0, 0.0, False
-    c, s = (1.0, 0.0) if psi_d == 0.0 else (math.cos(psi_d), math.sin(psi_d))
-    a1 = c * ux + s * uy  # s(theta) c(phi) u_F
-    a2 = s * ux - c * uy  # s(phi) u_F
+    a1, a2 = _thrust_in_yaw_frame_s(ux, uy, psi_d)
     h = math.sqrt(a1 * a1 + uz * uz)
     sph = max(-1.0, min(1.0, a2 / n))
     cph = min(1.0, h / n)
